@@ -1,0 +1,56 @@
+"""Small validators shared by every constructor (raise :class:`ConfigError`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from footplace.errors import ConfigError
+
+__all__ = ["positive", "non_negative", "finite", "positive_int"]
+
+
+def _describe(value: object) -> object:
+    arr = np.asarray(value)
+    return arr.item() if arr.ndim == 0 else arr.tolist()
+
+
+def finite(field: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float array; raise if any element is not finite."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(field, value, "must be a number") from None
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(field, _describe(value), "must be finite")
+    return arr
+
+
+def positive(field: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float array; raise unless every element is > 0."""
+    arr = finite(field, value)
+    if not np.all(arr > 0):
+        raise ConfigError(field, _describe(value), "must be > 0")
+    return arr
+
+
+def non_negative(field: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float array; raise unless every element is >= 0."""
+    arr = finite(field, value)
+    if not np.all(arr >= 0):
+        raise ConfigError(field, _describe(value), "must be >= 0")
+    return arr
+
+
+
+def positive_int(field: str, value: object) -> int:
+    """Return ``value`` as an int; raise unless it is an integer >= 1."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            value = int(value)
+        else:
+            raise ConfigError(field, value, "must be an integer >= 1")
+    if value < 1:
+        raise ConfigError(field, value, "must be an integer >= 1")
+    return int(value)

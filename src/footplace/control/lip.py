@@ -1,0 +1,23 @@
+"""The fixed LIP policy: the model-based baseline of the paper."""
+
+from __future__ import annotations
+
+from footplace.control.base import Policy
+
+__all__ = ["LipPolicy"]
+
+
+class LipPolicy(Policy):
+    """Fixed LIP model foot placement.
+
+    Predicts the end velocity of the current step with eq. (2),
+    x̂̇_f = x̃_0 sinh(τ_s)/T_c + x̃̇_0 cosh(τ_s), then places the foot by
+    eq. (9), p = T_c x̂̇_f coth τ_s − T_c ẋ_d csch τ_s. With exact model and
+    sensing this is deadbeat: the target is reached at the end of the next
+    step.
+    """
+
+    name = "lip"
+
+    def _plan(self, x0, v0, vd):
+        return self.lip_placement(x0, v0, vd)

@@ -1,0 +1,33 @@
+"""Model maps: pure functions of the LIP model (layer 1, imports nothing above)."""
+
+from footplace.models.lip import (
+    GRAVITY,
+    end_velocity,
+    gait_rms,
+    nominal_alpha,
+    nominal_beta,
+    periodic_gait,
+    placement_error,
+    placement_for_velocity,
+    predicted_velocity_error,
+    propagate,
+    relative_placement_for_velocity,
+    time_constant,
+    transition_matrix,
+)
+
+__all__ = [
+    "GRAVITY",
+    "end_velocity",
+    "nominal_alpha",
+    "nominal_beta",
+    "periodic_gait",
+    "gait_rms",
+    "placement_error",
+    "placement_for_velocity",
+    "predicted_velocity_error",
+    "propagate",
+    "relative_placement_for_velocity",
+    "time_constant",
+    "transition_matrix",
+]

@@ -1,0 +1,118 @@
+"""The sensor chain: stages run in order at the sensor sample rate.
+
+Between samples the chain holds its last output (zero-order hold), so a
+policy reading at touchdown sees the newest sample available then.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace._validate import finite, non_negative, positive
+from footplace.errors import ConfigError
+from footplace.sensing.stages import Bias, LowPass, Stage, TransportDelay, WhiteNoise
+
+__all__ = ["SensorChain", "noise_std_for_snr", "POSITION", "VELOCITY"]
+
+POSITION, VELOCITY = 0, 1
+"""Channel indices of the sagittal signal: COM position (world) [m], COM velocity [m/s]."""
+
+
+def noise_std_for_snr(snr_db, reference_rms):
+    """Noise standard deviation giving ``snr_db`` against a signal's RMS.
+
+    SNR = 20 log10(rms_signal / σ)  ⇒  σ = rms_signal · 10^(−SNR/20).
+    ``snr_db = inf`` gives σ = 0 (no noise).
+
+    Args:
+        snr_db: signal-to-noise ratio [dB].
+        reference_rms: RMS of the signal the noise is relative to [its unit].
+    """
+    snr = np.asarray(snr_db, dtype=float)
+    if np.any(np.isnan(snr)):
+        raise ConfigError("sensor.snr_db", snr.tolist(), "must be a number (inf for no noise)")
+    return np.asarray(reference_rms, dtype=float) * 10.0 ** (-snr / 20.0)
+
+
+class SensorChain:
+    """Composable sensor stages run every ``sample_time`` of a ``dt`` simulation.
+
+    Args:
+        stages: the stages, applied in order.
+        dt: simulation tick [s].
+        sample_time: sensor sample period [s]; a whole multiple of ``dt``.
+    """
+
+    def __init__(self, stages, dt, sample_time=None):
+        self.stages = [s for s in stages if type(s) is not Stage]
+        self.dt = float(positive("walker.dt", dt))
+        sample_time = self.dt if sample_time is None else float(positive("sensor.sample_time", sample_time))
+        ratio = sample_time / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ConfigError("sensor.sample_time", sample_time, f"must be a whole multiple of dt={self.dt}")
+        self.sample_time = sample_time
+        self.ticks_per_sample = int(round(ratio))
+        self.output = None
+
+    @classmethod
+    def from_parameters(
+        cls,
+        n,
+        dt,
+        *,
+        seeds,
+        noise_std=(0.0, 0.0),
+        lowpass_time_constant=0.0,
+        transport_delay=0.0,
+        com_position_bias=0.0,
+        sample_time=None,
+    ):
+        """The sagittal chain: noise → low-pass → transport delay → COM bias.
+
+        Args:
+            n: walkers.
+            dt: simulation tick [s].
+            seeds: per-walker noise seeds ``(n,)``.
+            noise_std: σ of [position [m], velocity [m/s]], ``(2,)`` or ``(2, n)``.
+            lowpass_time_constant: τ of :class:`LowPass` [s], scalar or ``(n,)``.
+            transport_delay: pure delay [s], scalar or ``(n,)``.
+            com_position_bias: constant offset of the COM position reading [m].
+            sample_time: sensor period [s] (default ``dt``).
+        """
+        ts = dt if sample_time is None else sample_time
+        noise_std = non_negative("sensor.noise_std", noise_std)
+        noise_std = noise_std.reshape(2, -1) if noise_std.ndim <= 1 else noise_std
+        tau = non_negative("sensor.lowpass_time_constant", lowpass_time_constant)
+        delay = non_negative("sensor.transport_delay", transport_delay)
+        bias = finite("sensor.com_position_bias", com_position_bias)
+        stages: list[Stage] = []
+        if np.any(noise_std > 0):
+            stages.append(WhiteNoise(noise_std, seeds))
+        if np.any(tau > 0):
+            stages.append(LowPass(tau, ts))
+        if np.any(delay > 0):
+            stages.append(TransportDelay(delay, ts))
+        if np.any(bias != 0):
+            offset = np.zeros((2, n))
+            offset[POSITION] = bias
+            stages.append(Bias(offset))
+        return cls(stages, dt, ts)
+
+    def reset(self, signal):
+        """Settle every stage at the true ``signal`` ``(channels, n)``."""
+        out = np.array(signal, dtype=float)
+        for stage in self.stages:
+            out = stage.reset(out)
+        self.output = np.array(out)
+        self._since_sample = 0
+
+    def tick(self, signal):
+        """Advance one simulation tick with the true ``signal``; returns the held output."""
+        self._since_sample += 1
+        if self._since_sample >= self.ticks_per_sample:
+            self._since_sample = 0
+            out = signal
+            for stage in self.stages:
+                out = stage.process(out)
+            self.output = out
+        return self.output

@@ -1,0 +1,171 @@
+"""Stages of the sensor chain between the true state and the policy.
+
+Every stage works on a signal array of shape ``(channels, n)`` — one column
+per walker — at the sensor sample rate, keeps its own memory, and has
+``reset(signal) -> output``, which puts that memory in steady state at
+``signal`` and returns the steady output, and
+``process(signal) -> signal``. The returned array belongs to the stage and is
+overwritten by its next call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace._validate import finite, non_negative, positive, positive_int
+from footplace.errors import ConfigError
+
+__all__ = ["Stage", "WhiteNoise", "LowPass", "TransportDelay", "Bias"]
+
+
+class Stage:
+    """Base of the stages: identity with no memory."""
+
+    def reset(self, signal):
+        """Put the stage's memory in steady state at ``signal`` ``(channels, n)``.
+
+        Returns:
+            the stage's steady output for that input.
+        """
+        return signal
+
+    def process(self, signal):
+        """One sensor sample in, one out."""
+        return signal
+
+
+class WhiteNoise(Stage):
+    """Additive zero-mean Gaussian white noise, seeded per walker.
+
+    Each walker draws from its own ``numpy.random.Generator(PCG64(seed))``,
+    so its noise does not depend on which other walkers share the batch.
+    Samples are drawn ``block`` at a time per walker (a walker's stream is
+    the same whatever the block size).
+
+    Args:
+        std: standard deviation per channel and walker, broadcasting to
+            ``(channels, n)`` [signal units].
+        seeds: one integer seed per walker, ``(n,)``.
+        block: samples drawn per refill.
+    """
+
+    def __init__(self, std, seeds, block=512):
+        self.seeds = [int(s) for s in np.atleast_1d(seeds)]
+        n = len(self.seeds)
+        self.std = non_negative("sensor.noise_std", std)
+        self.block = positive_int("block", block)
+        self.reset(None)
+
+    def reset(self, signal):
+        self._rngs = [np.random.default_rng(s) for s in self.seeds]
+        self._buffer = None
+        self._cursor = self.block
+        return signal
+
+    def _refill(self, channels):
+        n = len(self._rngs)
+        buffer = np.empty((self.block, channels, n))
+        for i, rng in enumerate(self._rngs):
+            buffer[:, :, i] = rng.standard_normal((self.block, channels))
+        try:
+            buffer *= np.broadcast_to(self.std, (channels, n))
+        except ValueError:
+            raise ConfigError("sensor.noise_std", self.std.tolist(), f"must broadcast to ({channels}, {n})") from None
+        self._buffer = buffer
+        self._out = np.empty((channels, n))
+        self._cursor = 0
+
+    def process(self, signal):
+        if self._cursor >= self.block:
+            self._refill(signal.shape[0])
+        np.add(signal, self._buffer[self._cursor], out=self._out)
+        self._cursor += 1
+        return self._out
+
+
+class LowPass(Stage):
+    """First-order low-pass filter, the paper's "filtering delay".
+
+    y_k = y_{k−1} + a (u_k − y_{k−1}),  a = 1 − exp(−T_s / τ),
+
+    the exact sampled response of τ ẏ = u − y to a held input. Its lag at
+    low frequency is τ: a ramp of slope r comes out r·τ late. τ = 0 passes
+    the signal through.
+
+    Args:
+        time_constant: τ [s], scalar or per walker ``(n,)``.
+        sample_time: T_s [s].
+    """
+
+    def __init__(self, time_constant, sample_time):
+        tau = non_negative("sensor.lowpass_time_constant", time_constant)
+        ts = float(positive("sensor.sample_time", sample_time))
+        with np.errstate(divide="ignore"):
+            self.gain = np.where(tau > 0, -np.expm1(-ts / np.where(tau > 0, tau, 1.0)), 1.0)
+        self._y = None
+
+    def reset(self, signal):
+        self._y = np.array(signal, dtype=float)
+        self._tmp = np.empty_like(self._y)
+        return self._y.copy()
+
+    def process(self, signal):
+        np.subtract(signal, self._y, out=self._tmp)
+        self._tmp *= self.gain
+        self._y += self._tmp
+        return self._y
+
+
+class TransportDelay(Stage):
+    """Pure transport delay of a whole number of samples.
+
+    Args:
+        delay: delay [s], scalar or per walker ``(n,)``; rounded to samples.
+        sample_time: T_s [s].
+    """
+
+    def __init__(self, delay, sample_time):
+        delay = non_negative("sensor.transport_delay", delay)
+        ts = float(positive("sensor.sample_time", sample_time))
+        self.samples = np.rint(delay / ts).astype(np.int64)
+        self._length = int(self.samples.max()) + 1
+        self._ring = None
+
+    def reset(self, signal):
+        signal = np.asarray(signal, dtype=float)
+        self._ring = np.repeat(signal[None], self._length, axis=0)  # (L, channels, n)
+        self._head = 0
+        n = signal.shape[-1]
+        self._cols = np.arange(n)
+        self._lag = np.broadcast_to(self.samples, (n,))
+        self._uniform = bool(np.all(self._lag == self._lag[0]))
+        return signal
+
+    def process(self, signal):
+        self._head = (self._head + 1) % self._length
+        self._ring[self._head] = signal
+        if self._uniform:
+            return self._ring[(self._head - int(self._lag[0])) % self._length]
+        rows = (self._head - self._lag) % self._length
+        return self._ring[rows, :, self._cols].T
+
+
+class Bias(Stage):
+    """Constant offset added to each channel, e.g. a COM reading offset.
+
+    Args:
+        offset: per channel and walker, broadcasting to ``(channels, n)``.
+    """
+
+    def __init__(self, offset):
+        self.offset = finite("sensor.bias", offset)
+        self._out = None
+
+    def reset(self, signal):
+        return signal + self.offset
+
+    def process(self, signal):
+        if self._out is None or self._out.shape != signal.shape:
+            self._out = np.empty(signal.shape)
+        np.add(signal, self.offset, out=self._out)
+        return self._out
