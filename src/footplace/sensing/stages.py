@@ -50,7 +50,8 @@ class WhiteNoise(Stage):
     """
 
     def __init__(self, std, seeds, block=512):
-        self.seeds = [int(s) for s in np.atleast_1d(seeds)]
+        # exact Python ints: a numpy array of mixed 64-bit seeds would round them
+        self.seeds = [int(seeds)] if np.ndim(seeds) == 0 else [int(s) for s in seeds]
         n = len(self.seeds)
         self.std = non_negative("sensor.noise_std", std)
         self.block = positive_int("block", block)

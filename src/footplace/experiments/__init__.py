@@ -1,0 +1,40 @@
+"""Experiments: scenarios from TOML, batched runs, metrics, Table I (layer 6)."""
+
+from footplace.experiments.metrics import Metrics, evaluate, settle_time
+from footplace.experiments.runner import Batch, build_batch, simulate, stream_seed
+from footplace.experiments.scenario import (
+    CommandSpec,
+    DisturbanceSpec,
+    ModelSpec,
+    Scenario,
+    SensorSpec,
+    WalkerSpec,
+    list_scenarios,
+    load_scenario,
+    parse_override,
+)
+from footplace.experiments.table import CASES, METHODS, PAPER, TableOne, run_table_one
+
+__all__ = [
+    "CASES",
+    "METHODS",
+    "PAPER",
+    "Batch",
+    "CommandSpec",
+    "DisturbanceSpec",
+    "Metrics",
+    "ModelSpec",
+    "Scenario",
+    "SensorSpec",
+    "TableOne",
+    "WalkerSpec",
+    "build_batch",
+    "evaluate",
+    "list_scenarios",
+    "load_scenario",
+    "parse_override",
+    "run_table_one",
+    "settle_time",
+    "simulate",
+    "stream_seed",
+]

@@ -1,0 +1,131 @@
+"""Metrics of a run, per walker, from its :class:`~footplace.sim.StepLog`.
+
+All velocity errors are on the end-of-step velocity ẋ_f, the quantity the
+policy controls (Sec. IV). Undefined values (a walker that fell, a time that
+never came) are NaN in the arrays and ``null`` in JSON.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footplace.sim import StepLog
+
+__all__ = ["Metrics", "evaluate", "settle_time"]
+
+STEADY_STEPS = 10
+"""Steps at the end of a run over which the steady-state error is averaged."""
+
+TOLERANCE = 0.01
+"""Band around the target that counts as converged [m/s] (±1 cm/s)."""
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Per-walker metrics, arrays of shape ``(n,)``.
+
+    Attributes:
+        sse_true: mean |ẋ_f − ẋ_d| of the TRUE velocity over the last 10 steps [m/s].
+        sse_measured: the same on the MEASURED velocity [m/s].
+        convergence_time: first step end after which the true error stays
+            within ±1 cm/s to the end of the run [s]; NaN if never.
+        placement_error: mean |p_realized − p_ideal| over the last 10 steps,
+            p_ideal from the true state and true model (eq. (9)) [m].
+        rms_velocity_error: RMS of the true ẋ_f − ẋ_d over the whole run [m/s].
+        recovery_time: longest time from a push or command change until the
+            true error re-enters ±1 cm/s for good (before the next event) [s];
+            0 without events, NaN if it never recovered.
+        max_placement: largest |planned placement| of the run [m].
+        fell: the walker fell (or was frozen for a non-finite placement).
+    """
+
+    sse_true: np.ndarray
+    sse_measured: np.ndarray
+    convergence_time: np.ndarray
+    placement_error: np.ndarray
+    rms_velocity_error: np.ndarray
+    recovery_time: np.ndarray
+    max_placement: np.ndarray
+    fell: np.ndarray
+
+    def row(self, i: int) -> dict:
+        """Walker ``i`` as a JSON-ready dict (NaN → None)."""
+        out = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)[i].item()
+            out[name] = None if isinstance(value, float) and not np.isfinite(value) else value
+        return out
+
+
+def settle_time(error, time_end, start=0, stop=None, tolerance=TOLERANCE):
+    """First ``time_end[i]``, start ≤ i < stop, after which |error| ≤ tol up to stop.
+
+    Args:
+        error: ``(steps, n)`` errors [m/s].
+        time_end: ``(steps,)`` step end times [s].
+
+    Returns:
+        ``(n,)`` times [s], NaN where the band is not held at the last step.
+    """
+    stop = error.shape[0] if stop is None else stop
+    inside = np.abs(error[start:stop]) <= tolerance  # (m, n)
+    # held[i]: inside at every step from i to the end of the slice
+    held = np.flip(np.logical_and.accumulate(np.flip(inside, axis=0), axis=0), axis=0)
+    first = np.argmax(held, axis=0)
+    found = held.any(axis=0)
+    return np.where(found, time_end[start:stop][first], np.nan)
+
+
+def evaluate(log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=TOLERANCE) -> Metrics:
+    """Compute :class:`Metrics` for every walker of ``log``.
+
+    Args:
+        log: the run.
+        events: optional ``(n, k)`` event times [s] (pushes; inf pads);
+            command changes are found from the target schedule itself.
+    """
+    err_true = log.velocity_final - log.target_velocity  # (steps, n)
+    err_meas = log.measured_velocity_final - log.target_velocity
+    tail = slice(-steady_steps, None)
+    fell = log.fallen
+    nan_if_fell = np.where(fell, np.nan, 1.0)
+    sse_true = np.mean(np.abs(err_true[tail]), axis=0) * nan_if_fell
+    sse_meas = np.mean(np.abs(err_meas[tail]), axis=0) * nan_if_fell
+    placement_error = np.mean(np.abs(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
+    convergence = settle_time(err_true, log.time_end, tolerance=tolerance) * nan_if_fell
+    rms = np.sqrt(np.mean(err_true**2, axis=0)) * nan_if_fell
+    recovery = _recovery(log, err_true, events, tolerance) * nan_if_fell
+    return Metrics(
+        sse_true=sse_true,
+        sse_measured=sse_meas,
+        convergence_time=convergence,
+        placement_error=placement_error,
+        rms_velocity_error=rms,
+        recovery_time=recovery,
+        max_placement=np.max(np.abs(log.placement), axis=0),
+        fell=fell,
+    )
+
+
+def _recovery(log, err_true, events, tolerance):
+    steps, n = err_true.shape
+    step_time = log.time_end[0]
+    change = np.zeros((steps, n), bool)
+    change[1:] = log.target_velocity[1:] != log.target_velocity[:-1]
+    if events is not None:
+        for i, times in enumerate(np.asarray(events, dtype=float)):
+            for t in times[np.isfinite(times)]:
+                change[min(int(t // step_time), steps - 1), i] = True
+    worst = np.zeros(n)
+    for i in range(n):
+        starts = np.flatnonzero(change[:, i])
+        for j, s in enumerate(starts):
+            stop = starts[j + 1] if j + 1 < len(starts) else steps
+            settled = settle_time(err_true[:, i : i + 1], log.time_end, s, stop, tolerance)[0]
+            event_time = s * step_time
+            worst[i] = max(worst[i], settled - event_time) if np.isfinite(settled) else np.nan
+            if np.isnan(worst[i]):
+                break
+    return worst

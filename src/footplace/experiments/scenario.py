@@ -1,0 +1,357 @@
+"""Scenarios: frozen, validated descriptions of one simulated experiment.
+
+A scenario is a TOML file with the tables below; every field has a working
+default (the paper's values) and is validated when the scenario is built,
+so a bad value fails at load time with a :class:`ConfigError` naming it.
+
+.. code-block:: toml
+
+    name = "case2"
+    seed = 2
+    [walker]   # the true robot
+    com_height = 1.2          # true COM height z [m]
+    step_time = 0.5           # T [s]
+    dt = 0.001                # integration tick [s]
+    steps = 60
+    target_velocity = 0.5     # ẋ_d [m/s]
+    [model]    # what the policy believes
+    com_height = 1.2          # model z_c [m]
+    [sensor]
+    snr_db = 110.0            # white noise, SNR against the gait's RMS [dB]
+    lowpass_time_constant = 0.0062   # first-order filter τ [s]
+    com_position_bias = 0.0   # constant offset of the COM reading [m]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from footplace._validate import finite, non_negative, positive, positive_int
+from footplace.errors import ConfigError, ScenarioError, UnknownNameError
+
+__all__ = [
+    "CommandSpec",
+    "DisturbanceSpec",
+    "ModelSpec",
+    "Scenario",
+    "SensorSpec",
+    "WalkerSpec",
+    "list_scenarios",
+    "load_scenario",
+    "parse_override",
+]
+
+
+def _num(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, value, "must be a number")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class WalkerSpec:
+    """The true walker.
+
+    Attributes:
+        com_height: true COM height z [m].
+        step_time: step duration T [s].
+        dt: integration tick [s]; divides ``step_time``.
+        steps: steps simulated.
+        target_velocity: constant ẋ_d [m/s] (see :class:`CommandSpec` for schedules).
+        initial_velocity: ẋ at t = 0 [m/s].
+        initial_com_rel_stance: COM relative to the stance foot at t = 0 [m].
+        reach: |COM − stance foot| beyond which the walker falls [m].
+    """
+
+    com_height: float = 1.2
+    step_time: float = 0.5
+    dt: float = 0.001
+    steps: int = 60
+    target_velocity: float = 0.5
+    initial_velocity: float = 0.2
+    initial_com_rel_stance: float = 0.0
+    reach: float = 1.0
+
+    def __post_init__(self):
+        for name in ("com_height", "step_time", "dt", "reach"):
+            positive(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
+        for name in ("target_velocity", "initial_velocity", "initial_com_rel_stance"):
+            finite(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
+        positive_int("walker.steps", self.steps)
+        ratio = self.step_time / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ConfigError("walker.dt", self.dt, f"must divide walker.step_time={self.step_time}")
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """The policy's model. ``com_height``: believed COM height z_c [m]."""
+
+    com_height: float = 1.2
+
+    def __post_init__(self):
+        positive("model.com_height", _num("model.com_height", self.com_height))
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """The sensor chain: noise → low-pass → transport delay → COM bias.
+
+    Attributes:
+        snr_db: white-noise SNR [dB] of each channel against that channel's
+            RMS over the periodic gait at the target velocity (COM position
+            relative to the stance foot; COM velocity); ``inf``: no noise.
+        lowpass_time_constant: first-order low-pass τ [s]; 0: none.
+        transport_delay: pure delay [s]; 0: none.
+        com_position_bias: constant offset added to the COM position reading [m].
+        sample_time: sensor period [s]; 0 means every tick.
+    """
+
+    snr_db: float = math.inf
+    lowpass_time_constant: float = 0.0
+    transport_delay: float = 0.0
+    com_position_bias: float = 0.0
+    sample_time: float = 0.0
+
+    def __post_init__(self):
+        snr = _num("sensor.snr_db", self.snr_db)
+        if math.isnan(snr):
+            raise ConfigError("sensor.snr_db", self.snr_db, "must be a number (inf for no noise)")
+        for name in ("lowpass_time_constant", "transport_delay", "sample_time"):
+            non_negative(f"sensor.{name}", _num(f"sensor.{name}", getattr(self, name)))
+        finite("sensor.com_position_bias", _num("sensor.com_position_bias", self.com_position_bias))
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """A target-velocity schedule over time.
+
+    Attributes:
+        kind: ``"constant"`` (walker.target_velocity), ``"steps"`` (piecewise
+            constant: ``velocities[i]`` from ``times[i]`` on) or ``"ramp"``
+            (piecewise linear through the points).
+        times: breakpoints [s], increasing, first 0.
+        velocities: target at each breakpoint [m/s].
+    """
+
+    kind: str = "constant"
+    times: tuple = ()
+    velocities: tuple = ()
+
+    def __post_init__(self):
+        if self.kind not in ("constant", "steps", "ramp"):
+            raise ConfigError("command.kind", self.kind, "must be 'constant', 'steps' or 'ramp'")
+        object.__setattr__(self, "times", tuple(float(t) for t in finite("command.times", list(self.times))))
+        object.__setattr__(
+            self, "velocities", tuple(float(v) for v in finite("command.velocities", list(self.velocities)))
+        )
+        if self.kind != "constant":
+            if len(self.times) == 0 or len(self.times) != len(self.velocities):
+                raise ConfigError(
+                    "command.times", list(self.times), "needs one entry per velocity, at least one"
+                )
+            if np.any(np.diff(self.times) <= 0) or self.times[0] != 0.0:
+                raise ConfigError("command.times", list(self.times), "must start at 0 and increase")
+
+    def targets(self, time_end, constant):
+        """Target for the end of each step ending at ``time_end`` [s] → [m/s]."""
+        t = np.asarray(time_end, dtype=float)
+        if self.kind == "constant":
+            return np.full(t.shape, float(constant))
+        times, vel = np.asarray(self.times), np.asarray(self.velocities)
+        if self.kind == "ramp":
+            return np.interp(t, times, vel)
+        return vel[np.searchsorted(times, t, side="right") - 1]
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """Random disturbances, drawn per walker from its own seed.
+
+    Attributes:
+        push_count: pushes per run.
+        push_velocity: magnitude of each velocity impulse [m/s]; the sign is random.
+        push_window: (start, end) of the interval the push times are drawn in [s].
+        record_loss_probability: chance that a step's touchdown record is lost.
+    """
+
+    push_count: int = 0
+    push_velocity: float = 0.3
+    push_window: tuple = (5.0, 25.0)
+    record_loss_probability: float = 0.0
+
+    def __post_init__(self):
+        if isinstance(self.push_count, bool) or not isinstance(self.push_count, int) or self.push_count < 0:
+            raise ConfigError("disturbance.push_count", self.push_count, "must be an integer >= 0")
+        non_negative("disturbance.push_velocity", _num("disturbance.push_velocity", self.push_velocity))
+        window = tuple(float(w) for w in finite("disturbance.push_window", list(self.push_window)))
+        if len(window) != 2 or not window[0] < window[1] or window[0] < 0:
+            raise ConfigError("disturbance.push_window", list(self.push_window), "must be [start, end], 0 <= start < end")
+        object.__setattr__(self, "push_window", window)
+        p = _num("disturbance.record_loss_probability", self.record_loss_probability)
+        if not 0.0 <= p < 1.0:
+            raise ConfigError("disturbance.record_loss_probability", p, "must lie in [0, 1)")
+
+
+_SECTIONS = {
+    "walker": WalkerSpec,
+    "model": ModelSpec,
+    "sensor": SensorSpec,
+    "command": CommandSpec,
+    "disturbance": DisturbanceSpec,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: the true walker, the policy's model, the sensors.
+
+    Attributes:
+        name: identifier.
+        description: one line for tables.
+        seed: base seed of every random stream of the walker.
+        policy: per-method keyword options, ``{"online": {"k_fp": 6}}``.
+    """
+
+    name: str = "scenario"
+    description: str = ""
+    seed: int = 0
+    walker: WalkerSpec = field(default_factory=WalkerSpec)
+    model: ModelSpec = field(default_factory=ModelSpec)
+    sensor: SensorSpec = field(default_factory=SensorSpec)
+    command: CommandSpec = field(default_factory=CommandSpec)
+    disturbance: DisturbanceSpec = field(default_factory=DisturbanceSpec)
+    policy: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError("seed", self.seed, "must be an integer >= 0")
+        if not isinstance(self.policy, dict) or not all(isinstance(v, dict) for v in self.policy.values()):
+            raise ConfigError("policy", self.policy, "must be a table of per-method tables")
+        ratio = self.sensor.sample_time / self.walker.dt
+        if self.sensor.sample_time and (round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio):
+            raise ConfigError("sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt")
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict, *, source: str = "<dict>") -> Scenario:
+        """Build and validate from a parsed TOML mapping; unknown keys raise."""
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{source}: a scenario must be a table")
+        top = {}
+        for key, value in data.items():
+            if key in _SECTIONS:
+                section = _SECTIONS[key]
+                if not isinstance(value, dict):
+                    raise ConfigError(key, value, "must be a table")
+                known = {f.name for f in fields(section)}
+                for sub in value:
+                    if sub not in known:
+                        raise UnknownNameError("key", f"{key}.{sub}", sorted(f"{key}.{k}" for k in known))
+                try:
+                    top[key] = section(**value)
+                except TypeError as exc:  # pragma: no cover - guarded by the key check
+                    raise ScenarioError(f"{source}: [{key}]: {exc}") from None
+            elif key in ("name", "description", "seed", "policy"):
+                top[key] = value
+            else:
+                raise UnknownNameError("key", key, sorted([*_SECTIONS, "name", "description", "seed", "policy"]))
+        return cls(**top)
+
+    @classmethod
+    def from_toml(cls, path) -> Scenario:
+        """Load a scenario file; the name defaults to the file's stem."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc.strerror}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"malformed TOML in {str(path)!r}: {exc}") from None
+        data.setdefault("name", path.stem)
+        return cls.from_dict(data, source=str(path))
+
+    def to_dict(self) -> dict:
+        """A TOML-ready mapping (round-trips through :meth:`from_dict`)."""
+        return dataclasses.asdict(self)
+
+    def with_overrides(self, assignments) -> Scenario:
+        """A copy with ``"section.field=value"`` assignments applied (``--set``)."""
+        data = self.to_dict()
+        for text in assignments:
+            key, value = parse_override(text)
+            parts = key.split(".")
+            target = data
+            for part in parts[:-1]:
+                if part not in target or not isinstance(target[part], dict):
+                    raise UnknownNameError("key", key, _all_keys(self))
+                target = target[part]
+            if parts[-1] not in target and parts[0] != "policy":
+                raise UnknownNameError("key", key, _all_keys(self))
+            target[parts[-1]] = value
+        return Scenario.from_dict(data, source="--set")
+
+    def policy_options(self, method: str) -> dict:
+        """Keyword options for ``method`` from the ``[policy.METHOD]`` table."""
+        return dict(self.policy.get(method, {}))
+
+
+def _all_keys(scenario: Scenario) -> list[str]:
+    keys = ["name", "description", "seed"]
+    for section in _SECTIONS:
+        keys += [f"{section}.{f.name}" for f in fields(getattr(scenario, section))]
+    return keys
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE``; VALUE is read as a TOML value, else kept as a string."""
+    if "=" not in text:
+        raise ConfigError("--set", text, "must look like KEY=VALUE, e.g. walker.com_height=0.9")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    if not key:
+        raise ConfigError("--set", text, "has an empty key")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+_PACKAGE_SCENARIOS = "footplace.experiments.scenarios"
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in the package (``case1`` ... and sweeps)."""
+    root = resources.files(_PACKAGE_SCENARIOS)
+    return sorted(_walk(root, ""))
+
+
+def _walk(node, prefix):
+    for entry in node.iterdir():
+        if entry.is_dir() and not entry.name.startswith("_"):
+            yield from _walk(entry, f"{prefix}{entry.name}/")
+        elif entry.name.endswith(".toml"):
+            yield prefix + entry.name[: -len(".toml")]
+
+
+def load_scenario(name_or_path) -> Scenario:
+    """A shipped scenario by name (``case2``) or a scenario file by path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if text.endswith(".toml") or path.exists():
+        return Scenario.from_toml(path)
+    if text not in list_scenarios():
+        raise UnknownNameError("scenario", text, list_scenarios())
+    resource = resources.files(_PACKAGE_SCENARIOS).joinpath(f"{text}.toml")
+    with resources.as_file(resource) as file:
+        return Scenario.from_toml(file)

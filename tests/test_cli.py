@@ -1,0 +1,71 @@
+"""The command line: outputs, and one-line errors with exit status 2."""
+
+import json
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+from footplace.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_simulate_json_has_the_documented_fields(capsys):
+    assert main(["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=20"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("scenario", "method", "sse_true", "sse_measured", "convergence_time", "falls", "steps"):
+        assert key in out
+    assert len(out["alpha"]) == len(out["beta"]) == len(out["alpha0"]) == len(out["beta0"]) == 3
+    assert out["steps"] == 20 and out["scenario"] == "case2"
+    assert out["alpha0"][0] == pytest.approx(5.6292, abs=1e-4)
+
+
+def test_simulate_with_a_file_and_a_plot(tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("[walker]\nsteps = 8\n")
+    plot = tmp_path / "v.png"
+    assert main(["simulate", "--scenario", str(scenario), "--method", "lip", "--plot", str(plot)]) == 0
+    assert plot.stat().st_size > 1000
+    assert "sse_true" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["simulate", "--scenario", "case2", "--method", "nope"], "unknown method 'nope'"),
+        (["simulate", "--scenario", "nope", "--method", "lip"], "unknown scenario 'nope'"),
+        (["simulate", "--scenario", "case2", "--method", "lip", "--set", "walker.dt=0"], "walker.dt=0"),
+        (["simulate", "--scenario", "case2", "--method", "lip", "--set", "walker.bogus=1"], "walker.bogus"),
+    ],
+)
+def test_user_errors_print_one_line_and_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_malformed_toml_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("walker = [")
+    assert main(["simulate", "--scenario", str(bad), "--method", "lip"]) == 2
+    assert "malformed TOML" in capsys.readouterr().err
+
+
+def test_reproduce_writes_the_seven_files(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"table.md", "table.csv", "table.json", *(f"fig{i}.png" for i in range(3, 8))} <= names
+    rows = json.loads((tmp_path / "table.json").read_text())
+    assert len(rows) == 8 and all(r["check"] == "ok" for r in rows)
+    assert "8.17e-02" in capsys.readouterr().out or "0.0817" in (tmp_path / "table.md").read_text()
+
+
+def test_the_readme_example_runs(monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", ["control_loop.py"])
+    runpy.run_path(str(ROOT / "examples" / "control_loop.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    velocity = float(out.split("velocity ")[1].split(" m/s")[0])
+    assert abs(velocity - 0.5) < 2e-3
