@@ -5,8 +5,14 @@ from __future__ import annotations
 import inspect
 
 from footplace.control.base import Policy
+from footplace.control.capture_point import CapturePointPolicy
+from footplace.control.hlip import HlipPolicy
+from footplace.control.integral import LipIntegralPolicy
 from footplace.control.lip import LipPolicy
 from footplace.control.online import OnlineEstimationPolicy
+from footplace.control.raibert import RaibertPolicy
+from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
+from footplace.control.you import YouRegressionPolicy
 from footplace.errors import UnknownNameError
 
 __all__ = ["POLICIES", "make_policy"]
@@ -14,6 +20,13 @@ __all__ = ["POLICIES", "make_policy"]
 POLICIES: dict[str, type[Policy]] = {
     LipPolicy.name: LipPolicy,
     OnlineEstimationPolicy.name: OnlineEstimationPolicy,
+    RaibertPolicy.name: RaibertPolicy,
+    YouRegressionPolicy.name: YouRegressionPolicy,
+    CapturePointPolicy.name: CapturePointPolicy,
+    HlipPolicy.name: HlipPolicy,
+    LipIntegralPolicy.name: LipIntegralPolicy,
+    OnlineRlsPolicy.name: OnlineRlsPolicy,
+    OnlineLagPolicy.name: OnlineLagPolicy,
 }
 
 

@@ -1,0 +1,121 @@
+"""H-LIP stepping: a linear step-to-step map with deadbeat feedback.
+
+X. Xiong and A. D. Ames, "3-D underactuated bipedal walking via H-LIP based
+gait synthesis and stepping stabilization", IEEE T-RO 38(4), 2022. The
+pre-impact state
+x⁻ = [x − p*, ẋ]ᵀ (COM relative to the stance foot, velocity at the end of
+single support) evolves step to step as
+
+    x⁻_{k+1} = A x⁻_k + B u_k,
+    A = Φ(T_S) [[1, T_D], [0, 1]],   B = Φ(T_S) [−1, 0]ᵀ,
+
+with u the step length (new stance − old stance), T_S the single- and T_D
+the double-support duration (constant velocity in double support), and Φ
+the LIP transition matrix of eqs. (1)-(2). The control is
+
+    u = u* + K (x⁻ − x*⁻),   K_deadbeat = [1, T_D + coth(λ T_S)/λ],
+
+λ = 1/T_c, around the period-one (P1) orbit x*⁻ = [T_c ẋ_d tanh(λT_S/2), ẋ_d],
+u* = 2 (x − p*)* + ẋ_d T_D, which ends every step at ẋ_d.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace._validate import finite, non_negative
+from footplace.control.base import Policy
+from footplace.errors import ConfigError
+from footplace.models import GRAVITY, periodic_gait, propagate, transition_matrix
+
+__all__ = ["HlipPolicy", "hlip_step_matrices", "hlip_deadbeat_gain"]
+
+
+def hlip_step_matrices(single_support_time, double_support_time, t_c):
+    """(A, B) of the H-LIP step-to-step map, shapes ``(..., 2, 2)``, ``(..., 2)``."""
+    phi = transition_matrix(single_support_time, t_c)  # (..., 2, 2)
+    t_d = np.asarray(double_support_time, dtype=float)
+    ds = np.zeros(phi.shape)
+    ds[..., 0, 0] = ds[..., 1, 1] = 1.0
+    ds[..., 0, 1] = t_d
+    return phi @ ds, -phi[..., :, 0]
+
+
+def hlip_deadbeat_gain(single_support_time, double_support_time, t_c):
+    """K_deadbeat = [1, T_D + T_c coth(T_S/T_c)], shape ``(..., 2)``: A + B K is nilpotent."""
+    tau = np.asarray(single_support_time, dtype=float) / t_c
+    k2 = np.asarray(double_support_time, dtype=float) + t_c / np.tanh(tau)
+    return np.stack([np.ones_like(k2), k2], axis=-1)
+
+
+class HlipPolicy(Policy):
+    """H-LIP deadbeat stepping around the P1 orbit at ẋ_d.
+
+    A step of the policy's model is double support (T_D, from touchdown)
+    then single support (T_S = T − T_D). From the measured state at the
+    touchdown starting step n the pre-impact state is predicted,
+    x̂⁻ = Φ(T_S) [x̃_0 + x̃̇_0 T_D, x̃̇_0]ᵀ, the step length is
+    u = u* + K (x̂⁻ − x*⁻(ẋ_d^{n+1})), and the placement relative to the COM
+    at that impact is p^{n+1} = u − x̂⁻_1 (the foot lands u ahead of the
+    old stance foot, the COM is x̂⁻_1 ahead of it).
+
+    With T_D = 0 and the deadbeat K this is algebraically eq. (9) with the
+    eq. (2) prediction — the LIP policy: p = T_c x̂̇_f coth τ − T_c ẋ_d csch τ
+    (coth τ − tanh(τ/2) = csch τ). It differs when T_D > 0 or for another K.
+    In eq. (20) form, on the predicted pre-impact velocity, the law is
+    β = [K_2, (2 − K_1) T_c tanh(λT_S/2) + T_D − K_2, 0] (:attr:`beta`),
+    plus a term (K_1 − 1) x̂⁻_1 that vanishes for the deadbeat K_1 = 1 and
+    has no eq. (20) counterpart otherwise.
+
+    Args:
+        com_height, step_time, n, gravity: see :class:`Policy`; ``step_time``
+            is the whole step T = T_S + T_D [s].
+        double_support_time: T_D [s], 0 ≤ T_D < T (default 0: the
+            instantaneous support exchange of :class:`~footplace.sim.SagittalWalker`).
+        gain: K = [K_1 [–], K_2 [s]], ``(2,)`` or ``(n, 2)``; default ``None``
+            for K_deadbeat. Must make A + B K stable (spectral radius < 1).
+
+    Raises:
+        ConfigError: ``policy.double_support_time`` or ``policy.gain`` invalid.
+    """
+
+    name = "hlip"
+
+    def __init__(
+        self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY, double_support_time=0.0, gain=None
+    ):
+        super().__init__(com_height, step_time, n=n, gravity=gravity)
+        t_d = np.broadcast_to(non_negative("policy.double_support_time", double_support_time), (self.n,))
+        if np.any(t_d >= self.step_time):
+            raise ConfigError("policy.double_support_time", double_support_time, "must be < walker.step_time")
+        self.double_support_time = t_d
+        self.single_support_time = self.step_time - t_d
+        if gain is None:
+            self.gain = hlip_deadbeat_gain(self.single_support_time, t_d, self.t_c)
+        else:
+            gain_arr = finite("policy.gain", gain)
+            if gain_arr.shape not in ((2,), (self.n, 2)):
+                raise ConfigError("policy.gain", gain, f"must have shape (2,) or ({self.n}, 2)")
+            self.gain = np.broadcast_to(gain_arr, (self.n, 2)).copy()
+            a, b = hlip_step_matrices(self.single_support_time, t_d, self.t_c)
+            closed = a + b[..., :, None] * self.gain[..., None, :]  # A + B K, (n, 2, 2)
+            if np.any(np.max(np.abs(np.linalg.eigvals(closed)), axis=-1) >= 1):
+                raise ConfigError("policy.gain", gain, "makes the H-LIP step-to-step map unstable")
+
+    def orbit(self, target_velocity):
+        """P1 orbit at ẋ_d: (pre-impact COM rel. stance [m], step length u* [m])."""
+        x_end = -periodic_gait(target_velocity, self.single_support_time, self.t_c)[0]
+        return x_end, 2 * x_end + target_velocity * self.double_support_time
+
+    @property
+    def beta(self):
+        k1, k2 = self.gain[:, 0], self.gain[:, 1]
+        x_end_per_velocity, _ = self.orbit(1.0)
+        b2 = (2 - k1) * x_end_per_velocity + self.double_support_time - k2
+        return np.stack([k2, b2, np.zeros(self.n)], axis=-1)
+
+    def _plan(self, x0, v0, vd):
+        x_pre, v_pre = propagate(x0 + v0 * self.double_support_time, v0, self.single_support_time, self.t_c)
+        x_star, u_star = self.orbit(vd)
+        step = u_star + self.gain[:, 0] * (x_pre - x_star) + self.gain[:, 1] * (v_pre - vd)
+        return step - x_pre

@@ -1,0 +1,95 @@
+"""You et al.-style online regression of a Raibert-form placement law.
+
+The prior work the paper improves on (You et al., the paper's refs. [10],
+[11]; the form below is as the paper describes it, Sec. I): the placement
+law keeps Raibert's structure,
+
+    p = c1 v + c2 (v − ẋ_d) + c3   [m, relative to the COM],
+
+and its coefficients are refit every step by plain least squares over past
+steps. The paper (Sec. I) blames this form for slow convergence: v appears
+in both regressors, and in a steady gait v − ẋ_d ≈ 0, so c1 and c2 are
+nearly collinear and their estimates fluctuate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace._validate import positive_int
+from footplace.control.base import Policy
+from footplace.estimation import WindowedTikhonov
+from footplace.models import GRAVITY, end_velocity
+
+__all__ = ["YouRegressionPolicy"]
+
+
+class YouRegressionPolicy(Policy):
+    """Raibert-form placement with coefficients from unregularised least squares.
+
+    Data: every completed step m gives the row
+    [x̃̇_f^{m−1}, x̃̇_f^{m−1} − x̃̇_f^m, 1] → p̃^m: the velocity at the
+    touchdown where the foot was placed, and the velocity that placement
+    then produced standing in for the target. The last ``k`` rows are fit by
+    min_c Σ (row · c − p̃)², all rows weighted equally, no regularisation.
+    Until the window holds ``k`` rows the LIP law is used, written in this
+    form: c0 = [T_c tanh(τ_s/2), T_c csch τ_s, 0] (eq. (9) rearranged).
+
+    Placement: p^{n+1} = c1 v + c2 (v − ẋ_d^{n+1}) + c3 with v = x̂̇_f^n the
+    LIP eq. (2) prediction from the measured state (You's method has no
+    velocity-map stage; as for :class:`RaibertPolicy`, the velocity at the
+    coming touchdown is what the law needs).
+
+    Rank deficiency: a steady gait fills the window with (nearly) identical
+    rows, where the least-squares problem has no unique solution. The fit is
+    the Q → 0 limit of eq. (16) as :func:`footplace.estimation.tikhonov_solve`
+    computes it (column-equilibrated normal equations with a 1e-13 relative
+    ridge): a pseudo-inverse solution, the least-squares fit with the
+    smallest (scaled) change from the LIP prior, so unidentifiable
+    directions stay at c0 and the coefficients stay finite. On a
+    well-conditioned window it is the ordinary least-squares solution.
+
+    :attr:`coefficients` gives c; :attr:`beta` the equivalent eq. (20) form
+    β = [c1 + c2, −c2, c3].
+
+    Args:
+        com_height, step_time, n, gravity: see :class:`Policy`.
+        k: window length in steps (default 6, the paper's k_fp "inspired by
+            You's work").
+
+    Raises:
+        ConfigError: ``policy.k`` not an integer ≥ 1.
+    """
+
+    name = "you"
+
+    def __init__(self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY, k=6):
+        super().__init__(com_height, step_time, n=n, gravity=gravity)
+        self.k = positive_int("policy.k", k)
+        b1, b2 = self.beta0[:, 0], self.beta0[:, 1]
+        prior = np.stack([b1 + b2, -b2, np.zeros(self.n)], axis=-1)  # c0, (n, 3)
+        self.estimator = WindowedTikhonov(prior, np.ones(self.k), np.zeros(3))
+        self._row = np.ones((self.n, 3))  # scratch: constant column stays 1
+
+    def reset(self):
+        self.estimator.reset()
+
+    @property
+    def coefficients(self):
+        """Current [c1, c2, c3], ``(n, 3)`` [s, s, m]."""
+        return self.estimator.theta.copy()
+
+    @property
+    def beta(self):
+        c = self.estimator.theta
+        return np.stack([c[:, 0] + c[:, 1], -c[:, 1], c[:, 2]], axis=-1)
+
+    def _observe(self, record, valid):
+        self._row[:, 0] = record.velocity_initial
+        self._row[:, 1] = record.velocity_initial - record.velocity_final
+        self.estimator.update_inplace(self._row, record.placement, valid)
+
+    def _plan(self, x0, v0, vd):
+        c = self.estimator.theta
+        v_end = end_velocity(x0, v0, self.step_time, self.t_c)  # eq. (2)
+        return c[:, 0] * v_end + c[:, 1] * (v_end - vd) + c[:, 2]

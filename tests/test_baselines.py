@@ -1,0 +1,382 @@
+"""Baseline and variant controllers: fixed points, contracts, closed-form claims.
+
+Tier 1 (contracts): bad measurements and configurations, rank-deficient
+windows. Tier 2 (math): every controller exact for the ideal LIP keeps the
+period-one gait at ẋ_d; Raibert's heuristic keeps its own, derived fixed
+point; the closed forms in the docstrings. Tier 3: the lag-aware variant
+removes the filter-lag floor of the true velocity.
+"""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from footplace.control import (
+    POLICIES,
+    CapturePointPolicy,
+    HlipPolicy,
+    LipIntegralPolicy,
+    LipPolicy,
+    OnlineLagPolicy,
+    OnlineRlsPolicy,
+    RaibertPolicy,
+    StepRecord,
+    YouRegressionPolicy,
+    make_policy,
+)
+from footplace.control.hlip import hlip_deadbeat_gain, hlip_step_matrices
+from footplace.control.raibert import raibert_deadbeat_gain, raibert_fixed_point
+from footplace.control.variants import lowpass_lip_gain
+from footplace.errors import ConfigError, MeasurementError
+from footplace.models import end_velocity, periodic_gait, time_constant
+from footplace.sensing import Bias, SensorChain
+from footplace.sim import SagittalWalker
+
+NEW_POLICIES = [
+    RaibertPolicy,
+    YouRegressionPolicy,
+    CapturePointPolicy,
+    HlipPolicy,
+    LipIntegralPolicy,
+    OnlineRlsPolicy,
+    OnlineLagPolicy,
+]
+# Options that make a policy's assumptions match exact sensing (what it is told about the robot).
+EXACT_SENSING_OPTIONS = {"online_lag": {"filter_time_constant": 0.0}}
+EXACT_FOR_LIP = sorted(set(POLICIES) - {"raibert"})
+
+HEIGHTS = np.array([0.6, 1.2, 1.8])  # true = model COM height [m]
+TARGETS = np.array([-0.3, 0.1, 0.5, 1.0])  # ẋ_d [m/s]
+DT = 0.01  # the walker integrates in closed form: exact for any dt dividing T
+
+
+def grid():
+    """Every (height, target) pair as a batch ``(n,)``."""
+    h, vd = np.meshgrid(HEIGHTS, TARGETS, indexing="ij")
+    return h.ravel(), vd.ravel()
+
+
+def walk(policy, heights, initial_state, targets, steps, step_time):
+    walker = SagittalWalker(
+        heights,
+        step_time,
+        DT,
+        n=heights.size,
+        initial_com_rel_stance=initial_state[0],
+        initial_velocity=initial_state[1],
+    )
+    return walker.run(policy, steps, targets)
+
+
+# -- tier 2: fixed points -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("step_time", [0.3, 0.5, 0.8])
+@pytest.mark.parametrize("method", EXACT_FOR_LIP)
+def test_exact_policies_stay_on_the_periodic_gait(method, step_time):
+    heights, vd = grid()
+    policy = make_policy(
+        method,
+        com_height=heights,
+        step_time=step_time,
+        n=heights.size,
+        **EXACT_SENSING_OPTIONS.get(method, {}),
+    )
+    start = periodic_gait(vd, step_time, time_constant(heights))
+    log = walk(policy, heights, start, vd, 20, step_time)
+    np.testing.assert_allclose(log.velocity_final, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log.velocity_initial, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        log.com_rel_stance, np.broadcast_to(start[0], (20, vd.size)), rtol=0, atol=1e-9
+    )
+
+
+def raibert_fixed_point_numeric(vd, gain, step_time, t_c):
+    """The fixed point of the heuristic's LIP step map, found without the closed form.
+
+    The end velocity of the next step, f(v) = ẋ_f(x_0 = −p(v), ẋ_0 = v) with
+    p(v) = v T/2 + k (v − ẋ_d), is affine in v: v* = f(0) / (1 − (f(1) − f(0))).
+    """
+
+    def f(v):
+        return end_velocity(-(v * step_time / 2 + gain * (v - vd)), v, step_time, t_c)
+
+    f0 = f(np.zeros_like(vd))
+    return f0 / (1 - (f(np.ones_like(vd)) - f0))
+
+
+@pytest.mark.parametrize("step_time", [0.3, 0.4, 0.5])
+@pytest.mark.parametrize("pole", [0.0, 0.5, -0.5])
+def test_raibert_stays_at_and_converges_to_its_own_fixed_point(step_time, pole):
+    """Gains k = k_deadbeat − pole / s put the LIP step map's pole at ``pole``.
+
+    Step times stay below τ_s ≈ 2.1 for every height of the grid: beyond, the
+    heuristic's fixed point has the wrong sign and several m/s (a walker would fall).
+    """
+    heights, vd = grid()
+    t_c = time_constant(heights)
+    s = np.sinh(step_time / t_c) / t_c
+    gain = raibert_deadbeat_gain(step_time, t_c) - pole / s
+    policy = RaibertPolicy(heights, step_time, n=heights.size, gain=gain)
+    v_star = raibert_fixed_point(vd, policy.gain, step_time, t_c)
+    np.testing.assert_allclose(
+        v_star, raibert_fixed_point_numeric(vd, policy.gain, step_time, t_c), atol=1e-12
+    )
+    # never the target; with a positive gain an undershoot
+    assert np.all(np.abs(v_star - vd) > 1e-3 * np.abs(vd))
+    positive = gain > 0
+    assert np.all((v_star / vd)[positive] > 0) and np.all((v_star / vd)[positive] < 1)
+
+    log = walk(policy, heights, periodic_gait(v_star, step_time, t_c), vd, 20, step_time)
+    np.testing.assert_allclose(log.velocity_final, np.broadcast_to(v_star, (20, vd.size)), rtol=0, atol=1e-9)
+
+    policy.reset()
+    log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 40, step_time)
+    np.testing.assert_allclose(log.velocity_final[-1], v_star, rtol=0, atol=1e-7)
+
+
+def test_raibert_deadbeat_gain_settles_in_one_step():
+    heights, vd = grid()
+    policy = RaibertPolicy(heights, 0.5, n=heights.size)
+    v_star = raibert_fixed_point(vd, policy.gain, 0.5, time_constant(heights))
+    log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 3, 0.5)
+    # the first step's end is set by the initial state; the placement made during it fixes the next
+    np.testing.assert_allclose(log.velocity_final[1:], np.broadcast_to(v_star, (2, vd.size)), atol=1e-12)
+
+
+# -- tier 2: closed forms in the docstrings ------------------------------------------------
+
+
+def test_raibert_placement_is_the_heuristic_on_the_predicted_velocity(rng):
+    policy = RaibertPolicy(n=5, gain=0.1)
+    x0, v0, vd = rng.uniform(-0.2, 0.0, 5), rng.uniform(0.2, 0.8, 5), rng.uniform(0.2, 0.8, 5)
+    v = end_velocity(x0, v0, 0.5, time_constant(1.2))
+    np.testing.assert_allclose(policy.plan(x0, v0, vd), v * 0.25 + 0.1 * (v - vd), rtol=1e-13)
+    beta = policy.beta
+    np.testing.assert_allclose(policy.plan(x0, v0, vd), beta[:, 0] * v + beta[:, 1] * vd, rtol=1e-13)
+
+
+def test_hlip_deadbeat_gain_makes_the_step_map_nilpotent():
+    t_s = np.array([0.3, 0.4, 0.5, 0.7])
+    t_d = np.array([0.0, 0.05, 0.1, 0.2])
+    t_c = time_constant(np.array([0.8, 1.0, 1.2, 1.5]))
+    a, b = hlip_step_matrices(t_s, t_d, t_c)
+    k = hlip_deadbeat_gain(t_s, t_d, t_c)
+    closed = a + b[..., :, None] * k[..., None, :]
+    np.testing.assert_allclose(closed @ closed, 0.0, atol=1e-12)
+
+
+def test_hlip_without_double_support_is_the_lip_placement(rng):
+    heights = rng.uniform(0.6, 1.8, 8)
+    hlip, lip = HlipPolicy(heights, 0.45, n=8), LipPolicy(heights, 0.45, n=8)
+    args = rng.uniform(-0.2, 0.0, 8), rng.uniform(0.2, 0.8, 8), rng.uniform(-0.5, 1.0, 8)
+    np.testing.assert_allclose(hlip.plan(*args), lip.plan(*args), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(hlip.beta, lip.beta, rtol=1e-12, atol=1e-15)
+
+
+def test_hlip_with_double_support_is_deadbeat_on_its_own_model(rng):
+    """Propagate the policy's own H-LIP model (DSP, then SSP): ẋ_d is reached in one step."""
+    policy = HlipPolicy(1.2, 0.6, n=6, double_support_time=0.1)
+    t_c, t_s, t_d = policy.t_c, 0.5, 0.1
+    x0, v0, vd = rng.uniform(-0.2, 0.0, 6), rng.uniform(0.2, 0.8, 6), rng.uniform(0.2, 0.8, 6)
+    for _ in range(2):  # two steps: the velocity settles in one, the whole state in two
+        placement = policy.plan(x0, v0, vd)
+        v_pre = end_velocity(x0 + v0 * t_d, v0, t_s, t_c)
+        x0, v0 = -placement, v_pre
+    np.testing.assert_allclose(v0, vd, atol=1e-12)
+    np.testing.assert_allclose(end_velocity(x0 + v0 * t_d, v0, t_s, t_c), vd, atol=1e-12)
+    x_star, _ = policy.orbit(vd)
+    np.testing.assert_allclose(x0 + v0 * t_d, -x_star, atol=1e-12)  # single support starts at −x*
+
+
+def test_capture_point_contracts_by_exp_minus_tau_per_step():
+    heights, vd = grid()
+    policy = CapturePointPolicy(heights, 0.5, n=heights.size)
+    log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 6, 0.5)
+    error = log.velocity_final - vd
+    ratio = np.exp(-0.5 / time_constant(heights))
+    np.testing.assert_allclose(error[2:], ratio * error[1:-1], rtol=1e-9, atol=1e-14)
+
+
+def test_you_fit_is_ordinary_least_squares_on_a_well_conditioned_window(rng):
+    policy = YouRegressionPolicy(n=1, k=6)
+    rows, targets = [], []
+    for _ in range(6):
+        x0, v0, vf = rng.uniform(-0.2, 0.0), rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8)
+        p = rng.uniform(0.0, 0.2)
+        policy.observe(StepRecord(x0, v0, vf, p))
+        rows.append([v0, v0 - vf, 1.0])
+        targets.append(p)
+    expected = np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)[0]
+    np.testing.assert_allclose(policy.coefficients[0], expected, rtol=1e-8, atol=1e-10)
+    c = policy.coefficients[0]
+    np.testing.assert_allclose(policy.beta[0], [c[0] + c[1], -c[1], c[2]])
+
+
+def test_you_uses_the_lip_law_until_its_window_is_full(rng):
+    you, lip = YouRegressionPolicy(n=4, k=6), LipPolicy(n=4)
+    args = rng.uniform(-0.2, 0.0, 4), rng.uniform(0.2, 0.8, 4), rng.uniform(0.2, 0.8, 4)
+    for _ in range(5):
+        you.observe(StepRecord(*rng.uniform(0.1, 0.5, (4, 4))))
+        np.testing.assert_allclose(you.plan(*args), lip.plan(*args), rtol=1e-13)
+
+
+def test_lowpass_lip_gain_limits():
+    t_c = time_constant(1.2)
+    assert lowpass_lip_gain(0.0, 0.001, 0.5, t_c) == pytest.approx(1.0, abs=1e-15)
+    tau_f, lam, th = 0.0062, 1 / t_c, np.tanh(0.5 / (2 * t_c))
+    continuous = (1 - tau_f * lam * th) / (1 - tau_f**2 * lam**2)
+    # the sampled filter tends to the continuous one at first order in T_s
+    errors = [abs(lowpass_lip_gain(tau_f, ts, 0.5, t_c) - continuous) for ts in (1e-5, 1e-6)]
+    assert errors[1] < 1e-6 and errors[0] / errors[1] == pytest.approx(10, rel=1e-3)
+
+
+def test_integral_correction_is_clamped_and_cancels_a_constant_error():
+    policy = LipIntegralPolicy(n=1, integral_gain=0.25, integral_limit=0.2)
+    record = StepRecord(-0.1, 0.5, 1.5, 0.1)  # every step ends 1 m/s above its target
+    for _ in range(30):
+        policy.observe(record)
+        policy.plan(-0.1, 0.5, 0.5)
+        assert abs(policy.correction[0]) <= 0.2 + 1e-15
+    assert policy.correction[0] == pytest.approx(-0.2)  # saturated, not wound up beyond
+    policy.observe(StepRecord(-0.1, 0.5, 0.5 - 0.8, 0.1))  # one error the other way unwinds at once
+    assert policy.correction[0] == pytest.approx(0.0, abs=1e-12)
+
+
+# -- tier 1: contracts ---------------------------------------------------------------------
+
+
+def warmed_up(cls, rng):
+    policy = cls(n=3)
+    for _ in range(8):
+        x0 = rng.uniform(-0.2, -0.05, 3)
+        policy.observe(StepRecord(x0, rng.uniform(0.3, 0.6, 3), rng.uniform(0.3, 0.6, 3), -x0))
+        policy.plan(x0, rng.uniform(0.3, 0.6, 3), 0.5)
+    return policy
+
+
+@pytest.mark.parametrize("cls", NEW_POLICIES, ids=lambda c: c.name)
+def test_non_finite_measurements_raise_and_leave_the_state_unchanged(cls, rng):
+    policy = warmed_up(cls, rng)
+    before = pickle.dumps(policy)
+    good = dict(
+        com_rel_stance=np.full(3, -0.1),
+        velocity_initial=np.full(3, 0.5),
+        velocity_final=np.full(3, 0.5),
+        placement=np.full(3, 0.1),
+    )
+    for field in good:
+        for bad in (np.nan, np.inf):
+            values = dict(good)
+            values[field] = np.array([0.1, bad, 0.1])
+            with pytest.raises(MeasurementError, match=field):
+                policy.observe(StepRecord(**values))
+            assert pickle.dumps(policy) == before
+    for i, name in enumerate(("com_rel_stance", "velocity", "target_velocity")):
+        args = [np.full(3, -0.1), np.full(3, 0.5), np.full(3, 0.5)]
+        args[i] = np.array([0.1, 0.1, np.nan])
+        with pytest.raises(MeasurementError, match=name):
+            policy.plan(*args)
+        assert pickle.dumps(policy) == before
+
+
+BAD_CONFIGS = [
+    (RaibertPolicy, {"gain": np.nan}, "policy.gain"),
+    (RaibertPolicy, {"gain": 1.0}, "policy.gain"),  # unstable step map
+    (RaibertPolicy, {"gain": [0.1, 0.1]}, "policy.gain"),  # wrong shape for n=3
+    (YouRegressionPolicy, {"k": 0}, "policy.k"),
+    (YouRegressionPolicy, {"k": 2.5}, "policy.k"),
+    (CapturePointPolicy, {"com_height": -1.0}, "model.com_height"),
+    (CapturePointPolicy, {"step_time": 0.0}, "walker.step_time"),
+    (HlipPolicy, {"double_support_time": -0.1}, "policy.double_support_time"),
+    (HlipPolicy, {"double_support_time": 0.5}, "policy.double_support_time"),  # = step time
+    (HlipPolicy, {"gain": [1.0, 5.0]}, "policy.gain"),  # unstable
+    (HlipPolicy, {"gain": [1.0]}, "policy.gain"),
+    (LipIntegralPolicy, {"integral_gain": 0.0}, "policy.integral_gain"),
+    (LipIntegralPolicy, {"integral_gain": 1.0}, "policy.integral_gain"),
+    (LipIntegralPolicy, {"integral_limit": -0.1}, "policy.integral_limit"),
+    (OnlineRlsPolicy, {"forgetting": 0.0}, "policy.forgetting"),
+    (OnlineRlsPolicy, {"forgetting": 1.5}, "policy.forgetting"),
+    (OnlineRlsPolicy, {"window": 0}, "policy.window"),
+    (OnlineRlsPolicy, {"gain": -1.0}, "policy.gain"),
+    (OnlineRlsPolicy, {"reg_fp": (0.1, -0.1, 0.001)}, "policy.reg_fp"),
+    (OnlineLagPolicy, {"filter_time_constant": -0.001}, "policy.filter_time_constant"),
+    (OnlineLagPolicy, {"filter_time_constant": [0.1, 0.2]}, "policy.filter_time_constant"),
+    (OnlineLagPolicy, {"filter_sample_time": 0.0}, "policy.filter_sample_time"),
+    (OnlineLagPolicy, {"forgetting": np.inf}, "policy.forgetting"),
+]
+
+
+@pytest.mark.parametrize(("cls", "options", "field"), BAD_CONFIGS)
+def test_invalid_configuration_names_the_field(cls, options, field):
+    with pytest.raises(ConfigError) as info:
+        cls(n=3, **options)
+    assert info.value.field == field
+
+
+def rank_deficient_records(n):
+    """Windows a steady gait or a standing robot produce: identical (or all-zero) rows."""
+    x0, v = periodic_gait(0.5, 0.5, time_constant(1.2))
+    steady = StepRecord(np.full(n, x0), np.full(n, v), np.full(n, v), np.full(n, -x0))
+    zero = StepRecord(*np.zeros((4, n)))
+    tiny = StepRecord(*(np.full((4, n), 1e-150) * [[-1], [1], [1], [1]]))
+    return {
+        "steady": [steady] * 50,
+        "standing": [zero] * 50,
+        "tiny": [tiny] * 50,
+        "near_steady": [
+            StepRecord(
+                steady.com_rel_stance,
+                steady.velocity_initial,
+                steady.velocity_final + 1e-13 * i,
+                steady.placement,
+            )
+            for i in range(50)
+        ],
+    }
+
+
+@pytest.mark.parametrize("method", sorted(POLICIES))
+def test_rank_deficient_windows_keep_outputs_finite(method):
+    for name, records in rank_deficient_records(2).items():
+        policy = make_policy(method, n=2)
+        for record in records:
+            policy.observe(record)
+            placement = policy.plan(record.com_rel_stance, record.velocity_final, 0.5)
+            assert np.isfinite(placement).all(), name
+            assert np.isfinite(policy.alpha).all() and np.isfinite(policy.beta).all(), name
+
+
+# -- tier 3: closed loop -------------------------------------------------------------------
+
+
+def lowpass_run(policy, tau_f=0.0062, steps=40):
+    sensor = SensorChain.from_parameters(1, 0.001, seeds=[0], lowpass_time_constant=tau_f)
+    walker = SagittalWalker(n=1, sensor=sensor, initial_velocity=0.2)
+    return walker.run(policy, steps, 0.5)
+
+
+def test_lag_aware_variant_removes_the_filter_lag_floor():
+    """A pure 6.2 ms low-pass: online_rls drives the *reading* to ẋ_d, online_lag the truth."""
+    rls = lowpass_run(OnlineRlsPolicy())
+    lag = lowpass_run(OnlineLagPolicy(filter_time_constant=0.0062, filter_sample_time=0.001))
+    rls_true = np.abs(rls.velocity_final[-10:] - 0.5).mean()
+    rls_measured = np.abs(rls.measured_velocity_final[-10:] - 0.5).mean()
+    lag_true = np.abs(lag.velocity_final[-10:] - 0.5).mean()
+    assert rls_measured < 1e-4 < 4e-3 < rls_true  # the floor: reading on target, truth lagging
+    assert lag_true < 1e-4
+
+
+def test_integral_loop_follows_its_documented_recurrence():
+    """A constant velocity-reading offset: the errors obey e^{m+2} − e^{m+1} + k_I e^m = 0."""
+    k = 0.25
+    sensor = SensorChain([Bias([[0.0], [0.02]])], 0.01)
+    log = SagittalWalker(dt=0.01, sensor=sensor, initial_velocity=0.4).run(
+        LipIntegralPolicy(integral_gain=k), 30, 0.5
+    )
+    e = log.measured_velocity_final[:, 0] - 0.5
+    np.testing.assert_allclose(e[3:] - e[2:-1] + k * e[1:-2], 0.0, atol=1e-13)
+    assert abs(e[1]) > 0.05 and abs(e[-1]) < 1e-6  # a real error, removed (double pole 1/2)
