@@ -4,6 +4,8 @@
     footplace simulate --scenario NAME_OR_FILE.toml --method lip|online
                        [--set KEY=VALUE ...] [--json] [--plot FILE]
     footplace scenarios
+    footplace benchmark [--scenarios GLOB] [--methods NAME,...] [--seeds N] [--out DIR]
+                        [--workers N | --scheduler ADDRESS] [--set KEY=VALUE ...] [--no-progress]
 
 A user error (bad value, unknown name, malformed file) prints one line and
 exits with status 2; no traceback.
@@ -78,6 +80,35 @@ def _scenarios(args) -> int:
     return 0
 
 
+def _benchmark(args) -> int:
+    from footplace.benchmark import run_benchmark
+
+    try:
+        result = run_benchmark(
+            scenarios=args.scenarios,
+            methods=args.methods,
+            seeds=args.seeds,
+            out=args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            overrides=args.set or [],
+            batch_size=args.batch_size,
+            connect_timeout=args.connect_timeout,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(f"footplace: interrupted; rerun the same command to resume ({args.out}/parts)", file=sys.stderr)
+        return 130
+    print(result.leaderboard)
+    lost = f", {result.lost} lost (rerun to retry)" if result.lost else ""
+    files = ", ".join(str(f) for f in result.files)
+    print(
+        f"{len(result.table)} runs in {result.tasks} batches ({result.computed} computed, "
+        f"{result.resumed} resumed{lost}) on {result.executor} in {result.elapsed:.1f} s; wrote {files}"
+    )
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="footplace", description="Robust foot-placement control for walking robots.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -96,6 +127,36 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("scenarios", help="list the shipped scenarios")
     p.set_defaults(run=_scenarios)
+
+    p = sub.add_parser(
+        "benchmark",
+        help="Monte Carlo sweep of scenarios x controllers; writes results, summary, leaderboard, plots",
+    )
+    p.add_argument(
+        "--scenarios", action="append", metavar="GLOB",
+        help="shipped scenario glob (case*, sweeps/lag_*) or *.toml file glob; repeatable or comma-separated "
+        "(default: every shipped scenario)",
+    )
+    p.add_argument(
+        "--methods", action="append", metavar="NAME",
+        help="controllers, repeatable or comma-separated (default: every registered controller)",
+    )
+    p.add_argument("--seeds", type=int, default=100, help="seeds per scenario and controller (default: 100)")
+    p.add_argument("--out", default="benchmark-results", help="output directory (default: benchmark-results)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, default=None,
+        help="Dask LocalCluster worker processes (default: one per core); 0 runs in this process",
+    )
+    where.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field of every scenario")
+    p.add_argument("--batch-size", type=int, default=1000, help="walkers per batch aimed at (default: 1000)")
+    p.add_argument(
+        "--connect-timeout", type=float, default=5.0, metavar="SECONDS",
+        help="how long to wait for the scheduler (default: 5)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(run=_benchmark)
     return parser
 
 

@@ -7,7 +7,7 @@ from footplace.control.integral import LipIntegralPolicy
 from footplace.control.lip import LipPolicy
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.control.raibert import RaibertPolicy
-from footplace.control.registry import POLICIES, make_policy
+from footplace.control.registry import POLICIES, make_policy, policy_takes
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy
 
@@ -26,4 +26,5 @@ __all__ = [
     "StepRecord",
     "check_measurement",
     "make_policy",
+    "policy_takes",
 ]

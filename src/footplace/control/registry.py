@@ -15,7 +15,7 @@ from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy
 from footplace.errors import UnknownNameError
 
-__all__ = ["POLICIES", "make_policy"]
+__all__ = ["POLICIES", "make_policy", "policy_takes"]
 
 POLICIES: dict[str, type[Policy]] = {
     LipPolicy.name: LipPolicy,
@@ -47,3 +47,9 @@ def make_policy(method: str, **kwargs) -> Policy:
             if key not in known:
                 raise UnknownNameError(f"option of policy {method!r}", key, known)
     return cls(**kwargs)
+
+
+def policy_takes(method: str, option: str) -> bool:
+    """Whether the policy registered as ``method`` accepts keyword ``option``."""
+    cls = POLICIES.get(method)
+    return cls is not None and option in inspect.signature(cls.__init__).parameters

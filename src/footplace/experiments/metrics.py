@@ -110,22 +110,30 @@ def evaluate(log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=
 
 
 def _recovery(log, err_true, events, tolerance):
+    """Worst recovery time per walker; see :attr:`Metrics.recovery_time`.
+
+    Events: each run of consecutive target changes counts once, from the
+    start of the step whose target is the run's last (a ramp recovers from
+    its end); a push at time t counts from t, on the step it happens in.
+    """
     steps, n = err_true.shape
     step_time = log.time_end[0]
-    change = np.zeros((steps, n), bool)
-    change[1:] = log.target_velocity[1:] != log.target_velocity[:-1]
-    if events is not None:
-        for i, times in enumerate(np.asarray(events, dtype=float)):
-            for t in times[np.isfinite(times)]:
-                change[min(int(t // step_time), steps - 1), i] = True
+    changed = np.zeros((steps, n), bool)
+    changed[1:] = log.target_velocity[1:] != log.target_velocity[:-1]
+    settles = changed & ~np.roll(np.append(changed, np.zeros((1, n), bool), axis=0), -1, axis=0)[:steps]
     worst = np.zeros(n)
     for i in range(n):
-        starts = np.flatnonzero(change[:, i])
-        for j, s in enumerate(starts):
-            stop = starts[j + 1] if j + 1 < len(starts) else steps
-            settled = settle_time(err_true[:, i : i + 1], log.time_end, s, stop, tolerance)[0]
-            event_time = s * step_time
-            worst[i] = max(worst[i], settled - event_time) if np.isfinite(settled) else np.nan
+        marks = [(int(s), s * step_time) for s in np.flatnonzero(settles[:, i])]
+        if events is not None:
+            times = np.asarray(events, dtype=float)[i]
+            marks += [(min(int(t // step_time), steps - 1), float(t)) for t in times[np.isfinite(times)]]
+        marks.sort()
+        for j, (step, t) in enumerate(marks):
+            stop = marks[j + 1][0] if j + 1 < len(marks) else steps
+            if stop <= step:
+                continue  # a later event in the same step supersedes this one
+            settled = settle_time(err_true[:, i : i + 1], log.time_end, step, stop, tolerance)[0]
+            worst[i] = max(worst[i], settled - t) if np.isfinite(settled) else np.nan
             if np.isnan(worst[i]):
                 break
     return worst

@@ -14,14 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace.control import Policy, make_policy
+from footplace.control import Policy, make_policy, policy_takes
 from footplace.errors import ConfigError
 from footplace.experiments.scenario import Scenario
 from footplace.models import gait_rms, time_constant
 from footplace.sensing import SensorChain, noise_std_for_snr
 from footplace.sim import SagittalWalker, StepLog
 
-__all__ = ["Batch", "build_batch", "simulate", "stream_seed"]
+__all__ = ["Batch", "build_batch", "run_batch", "simulate", "stream_seed"]
 
 # independent random streams of one walker, keyed by (seed, stream)
 NOISE, PUSHES, LOSSES = 0, 1, 2
@@ -115,6 +115,15 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
         if any(o != options[0] for o in options):
             raise ConfigError(f"policy.{method}", options[0], "must be the same for every walker of a batch")
         policy_options = options[0]
+    policy_options = dict(policy_options)
+    if policy_takes(method, "filter_time_constant") and "filter_time_constant" not in policy_options:
+        # a lag-aware policy knows its robot's own estimator filter (a design value)
+        policy_options["filter_time_constant"] = col(
+            lambda s: s.sensor.lowpass_time_constant
+            if s.model.filter_time_constant is None
+            else s.model.filter_time_constant
+        )
+        policy_options.setdefault("filter_sample_time", sample_time)
     policy = make_policy(
         method, com_height=col(lambda s: s.model.com_height), step_time=step_time, n=n, **policy_options
     )
@@ -149,7 +158,11 @@ def simulate(scenarios, method: str, *, seeds=None, trace=False, policy_options=
     """Run ``method`` on a batch of scenarios (one per walker); see :func:`build_batch`."""
     if isinstance(scenarios, Scenario):
         scenarios = [scenarios]
-    batch = build_batch(scenarios, method, seeds=seeds, policy_options=policy_options)
+    return run_batch(build_batch(scenarios, method, seeds=seeds, policy_options=policy_options), trace=trace)
+
+
+def run_batch(batch: Batch, *, trace=False) -> StepLog:
+    """Run a batch from :func:`build_batch` (its pushes and lost records included)."""
     return batch.walker.run(
         batch.policy,
         batch.steps,

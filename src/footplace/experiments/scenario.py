@@ -93,12 +93,22 @@ class WalkerSpec:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """The policy's model. ``com_height``: believed COM height z_c [m]."""
+    """What the policy believes.
+
+    Attributes:
+        com_height: believed COM height z_c [m].
+        filter_time_constant: the robot's own estimator filter τ as known to a
+            lag-aware policy [s]; unset: the true ``sensor.lowpass_time_constant``
+            (a robot knows its own filter). Set it to study a wrong belief.
+    """
 
     com_height: float = 1.2
+    filter_time_constant: float | None = None
 
     def __post_init__(self):
         positive("model.com_height", _num("model.com_height", self.com_height))
+        if self.filter_time_constant is not None:
+            non_negative("model.filter_time_constant", _num("model.filter_time_constant", self.filter_time_constant))
 
 
 @dataclass(frozen=True)
@@ -282,8 +292,11 @@ class Scenario:
         return cls.from_dict(data, source=str(path))
 
     def to_dict(self) -> dict:
-        """A TOML-ready mapping (round-trips through :meth:`from_dict`)."""
-        return dataclasses.asdict(self)
+        """A TOML-ready mapping (round-trips through :meth:`from_dict`; unset fields omitted)."""
+        data = dataclasses.asdict(self)
+        for section in _SECTIONS:
+            data[section] = {k: v for k, v in data[section].items() if v is not None}
+        return data
 
     def with_overrides(self, assignments) -> Scenario:
         """A copy with ``"section.field=value"`` assignments applied (``--set``)."""
@@ -296,7 +309,7 @@ class Scenario:
                 if part not in target or not isinstance(target[part], dict):
                     raise UnknownNameError("key", key, _all_keys(self))
                 target = target[part]
-            if parts[-1] not in target and parts[0] != "policy":
+            if key not in _all_keys(self) and parts[0] != "policy":
                 raise UnknownNameError("key", key, _all_keys(self))
             target[parts[-1]] = value
         return Scenario.from_dict(data, source="--set")

@@ -34,7 +34,7 @@ def _velocity_panel(ax, logs: dict, i: int):
     ax.step(log.time_end, log.target_velocity[:, i], where="pre", color="k", lw=0.8, label="target $\\dot x_d$")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("COM velocity [m/s]")
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
 
 
 def _coefficient_panels(axes, table: TableOne, i: int, method="online"):
@@ -72,14 +72,14 @@ def figure_velocity_and_coefficients(table: TableOne, i: int, title: str, error_
         ax.set_ylabel("$e_{\\dot x}$ = measured − true [m/s]")
         ax.set_xlabel("time [s]")
         ax.set_title("(b) effect of noise and filtering on the velocity reading")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper right")
     ax = axes[-1]
     log = table.logs["online"]
     ax.plot(log.time_end - log.time_end[0], log.alpha[:, i, 2], label="$\\alpha_3$ [m/s]")
     ax.plot(log.time_end - log.time_end[0], log.beta[:, i, 2], label="$\\beta_3$ [m]")
     ax.set_xlabel("time [s]")
     ax.set_title(f"({'c' if error_panel else 'b'}) online estimation: lumped error terms")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center right")
     fig.suptitle(title)
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.9, hspace=0.55, wspace=0.3)
     return fig
