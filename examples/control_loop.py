@@ -15,7 +15,7 @@ policy = OnlineEstimationPolicy(com_height=Z, step_time=T)
 rng = np.random.default_rng(0)
 x0, v0, p = np.array([0.0]), np.array([0.2]), np.array([0.0])  # COM rel. stance, velocity, placement
 last = None
-for step in range(30):
+for _step in range(30):
     x_meas, v_meas = x0 + 0.01, v0 + rng.normal(0.0, 1e-4, 1)  # what the robot's sensors say
     if last is not None:  # 1. the completed step, as measured
         policy.observe(StepRecord(last[0], last[1], velocity_final=v_meas, placement=last[2]))

@@ -13,7 +13,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_simulate_json_has_the_documented_fields(capsys):
-    assert main(["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=20"]) == 0
+    assert (
+        main(["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=20"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     for key in ("scenario", "method", "sse_true", "sse_measured", "convergence_time", "falls", "steps"):
         assert key in out

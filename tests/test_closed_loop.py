@@ -68,7 +68,9 @@ def test_batch_equals_single_walker_runs():
     batch = simulate(scenarios, "online")
     for i, scenario in enumerate(scenarios):
         alone = simulate(scenario, "online")
-        np.testing.assert_array_equal(batch.measured_velocity_final[:, i], alone.measured_velocity_final[:, 0])
+        np.testing.assert_array_equal(
+            batch.measured_velocity_final[:, i], alone.measured_velocity_final[:, 0]
+        )
         np.testing.assert_array_equal(batch.beta[:, i], alone.beta[:, 0])
 
 

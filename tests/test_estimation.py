@@ -168,12 +168,6 @@ def test_paper_weights_on_steady_gait_move_only_the_offset():
     np.testing.assert_allclose(theta[:2], alpha0[:2], atol=1e-3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: tikhonov_solve's ridge is 1e-13 of trace(XᵀPX + Q) in column-equilibrated coordinates; "
-    "Q/col_scale² of a small-magnitude column dominates that trace, so an O(1) ridge lands on the "
-    "other coefficients and biases them (the problem itself is well conditioned: Q ≥ 0.001 I)",
-)
 @pytest.mark.parametrize("column_scale", [1e-6, 1e-7])
 def test_small_magnitude_column_does_not_bias_other_coefficients(column_scale):
     # rows [x̃0, ẋ̃0, 1] of a walker that starts almost exactly above its stance foot

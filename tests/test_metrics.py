@@ -33,7 +33,9 @@ def test_command_steps_recovery_of_the_deadbeat_lip_is_one_step():
 
 
 def test_push_recovery_is_finite_for_the_deadbeat_lip_and_nan_when_never_settled():
-    s = _exact("disturbance.push_count=2", "disturbance.push_velocity=0.3", "disturbance.push_window=[4.0, 14.0]")
+    s = _exact(
+        "disturbance.push_count=2", "disturbance.push_velocity=0.3", "disturbance.push_window=[4.0, 14.0]"
+    )
     batch = build_batch([s], "lip")
     m = evaluate(run_batch(batch), events=batch.push_times).row(0)
     assert 0 < m["recovery_time"] <= 1.5

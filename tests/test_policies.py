@@ -410,11 +410,6 @@ def test_invalid_online_config_raises(kwargs, field):
     assert field in str(info.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: reg_vel and reg_fp of different lengths reach np.stack before the shape check and "
-    "raise a bare ValueError instead of ConfigError",
-)
 def test_reg_of_wrong_length_raises_config_error():
     with pytest.raises(ConfigError) as info:
         OnlineEstimationPolicy(reg_vel=(0.1, 0.1))

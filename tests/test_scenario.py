@@ -68,7 +68,7 @@ def test_malformed_and_missing_files(tmp_path):
 
 def test_a_file_round_trips(tmp_path):
     path = tmp_path / "mine.toml"
-    path.write_text('seed = 5\n[walker]\ncom_height = 0.9\nsteps = 20\n[sensor]\nsnr_db = 60.0\n')
+    path.write_text("seed = 5\n[walker]\ncom_height = 0.9\nsteps = 20\n[sensor]\nsnr_db = 60.0\n")
     s = load_scenario(path)
     assert s.name == "mine" and s.seed == 5 and s.walker.com_height == 0.9 and s.walker.steps == 20
     assert Scenario.from_dict(s.to_dict()) == s
@@ -80,4 +80,6 @@ def test_command_schedules():
     )
     assert list(s.command.targets([5.0, 10.0, 15.0], 0.5)) == [0.2, 0.8, 0.8]
     with pytest.raises(ConfigError, match="command.times"):
-        load_scenario("case1").with_overrides(['command.kind="ramp"', "command.times=[1.0]", "command.velocities=[0.2]"])
+        load_scenario("case1").with_overrides(
+            ['command.kind="ramp"', "command.times=[1.0]", "command.velocities=[0.2]"]
+        )

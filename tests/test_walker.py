@@ -270,12 +270,6 @@ def test_push_on_a_fallen_walker_is_ignored():
     assert_all_finite(log)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: a fallen walker's frozen (finite) state is still passed to policy.plan; at ~5e307 m the "
-    "LIP map overflows and Policy.plan raises MeasurementError, crashing run(); placement_ideal of the "
-    "~1.7e308 m/s touchdown velocity also overflows to inf",
-)
 def test_extreme_push_falls_without_crashing():
     walker = SagittalWalker(dt=0.01, n=2, initial_velocity=0.3)
     with np.errstate(over="ignore"):
@@ -310,12 +304,6 @@ def test_nonfinite_placement_marks_walker_and_does_not_crash(from_call):
     np.testing.assert_allclose(log.velocity_final[1:, [0, 2]], 0.5, atol=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: after a walker is frozen for a NaN placement, later NaN placements of that (inactive) "
-    "walker are not replaced (only `active & ~isfinite` is), so StepLog.placement and "
-    "placement_realized hold NaN from the next step on",
-)
 def test_nonfinite_placement_leaves_step_log_finite():
     walker = SagittalWalker(dt=DT, n=3, initial_velocity=0.5)
     log = walker.run(NanPlacement(n=3), 4, 0.5)

@@ -43,7 +43,6 @@ def non_negative(field: str, value: object) -> np.ndarray:
     return arr
 
 
-
 def positive_int(field: str, value: object) -> int:
     """Return ``value`` as an int; raise unless it is an integer >= 1."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

@@ -110,7 +110,9 @@ def _benchmark(args) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="footplace", description="Robust foot-placement control for walking robots.")
+    parser = argparse.ArgumentParser(
+        prog="footplace", description="Robust foot-placement control for walking robots."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("reproduce", help="run the paper's Table I and write table.* and fig3..fig7.png")
@@ -118,9 +120,13 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_reproduce)
 
     p = sub.add_parser("simulate", help="run one scenario with one method")
-    p.add_argument("--scenario", required=True, help="shipped scenario name (see `footplace scenarios`) or a .toml file")
+    p.add_argument(
+        "--scenario", required=True, help="shipped scenario name (see `footplace scenarios`) or a .toml file"
+    )
     p.add_argument("--method", required=True, help="policy name, e.g. lip or online")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. walker.com_height=0.9")
+    p.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. walker.com_height=0.9"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a velocity plot (PNG)")
     p.set_defaults(run=_simulate)
@@ -133,26 +139,37 @@ def _parser() -> argparse.ArgumentParser:
         help="Monte Carlo sweep of scenarios x controllers; writes results, summary, leaderboard, plots",
     )
     p.add_argument(
-        "--scenarios", action="append", metavar="GLOB",
+        "--scenarios",
+        action="append",
+        metavar="GLOB",
         help="shipped scenario glob (case*, sweeps/lag_*) or *.toml file glob; repeatable or comma-separated "
         "(default: every shipped scenario)",
     )
     p.add_argument(
-        "--methods", action="append", metavar="NAME",
+        "--methods",
+        action="append",
+        metavar="NAME",
         help="controllers, repeatable or comma-separated (default: every registered controller)",
     )
     p.add_argument("--seeds", type=int, default=100, help="seeds per scenario and controller (default: 100)")
     p.add_argument("--out", default="benchmark-results", help="output directory (default: benchmark-results)")
     where = p.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=int, default=None,
+        "--workers",
+        type=int,
+        default=None,
         help="Dask LocalCluster worker processes (default: one per core); 0 runs in this process",
     )
-    where.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler, e.g. tcp://host:8786")
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler, e.g. tcp://host:8786"
+    )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field of every scenario")
     p.add_argument("--batch-size", type=int, default=1000, help="walkers per batch aimed at (default: 1000)")
     p.add_argument(
-        "--connect-timeout", type=float, default=5.0, metavar="SECONDS",
+        "--connect-timeout",
+        type=float,
+        default=5.0,
+        metavar="SECONDS",
         help="how long to wait for the scheduler (default: 5)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

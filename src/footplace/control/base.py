@@ -69,6 +69,27 @@ def check_measurement(name, value, n, valid=None):
     return arr
 
 
+_RECORD_FIELDS = ("com_rel_stance", "velocity_initial", "velocity_final", "placement")
+_PLAN_FIELDS = ("com_rel_stance", "velocity", "target_velocity")
+
+
+def _check_stacked(names, values, n, valid=None):
+    """:func:`check_measurement` of each of ``values``, stacked: a new ``(len(values), n)`` array.
+
+    The usual case, every value an ``(n,)`` array of finite numbers, costs one
+    conversion and one finiteness test; anything else is checked value by
+    value, in order, so the same :class:`MeasurementError` is raised.
+    """
+    try:
+        stacked = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        stacked = None
+    if stacked is not None and stacked.shape == (len(values), n) and np.isfinite(stacked).all():
+        return stacked
+    checked = [check_measurement(name, value, n, valid) for name, value in zip(names, values, strict=True)]
+    return np.stack(checked)
+
+
 class Policy(ABC):
     """A batch of ``n`` foot-placement controllers sharing one configuration.
 
@@ -91,7 +112,7 @@ class Policy(ABC):
         self.beta0 = nominal_beta(self.com_height, self.step_time, self.gravity)  # (n, 3)
 
     # -- the interface ---------------------------------------------------
-    def reset(self):
+    def reset(self):  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
         """Forget everything learned; back to the state after construction."""
 
     def observe(self, record: StepRecord, valid=None):
@@ -100,17 +121,22 @@ class Policy(ABC):
         Raises:
             MeasurementError: a (valid) entry is not finite; nothing changes.
         """
-        valid = None if valid is None else np.broadcast_to(np.asarray(valid, dtype=bool), (self.n,))
-        fields = {
-            "com_rel_stance": record.com_rel_stance,
-            "velocity_initial": record.velocity_initial,
-            "velocity_final": record.velocity_final,
-            "placement": record.placement,
-        }
-        checked = {k: check_measurement(k, v, self.n, valid) for k, v in fields.items()}
-        if valid is not None and not valid.any():
-            return
-        self._observe(StepRecord(**checked), valid)
+        if valid is not None:
+            valid = np.asarray(valid, dtype=bool)
+            if valid.shape != (self.n,):
+                valid = np.broadcast_to(valid, (self.n,))
+        checked = _check_stacked(
+            _RECORD_FIELDS,
+            (record.com_rel_stance, record.velocity_initial, record.velocity_final, record.placement),
+            self.n,
+            valid,
+        )
+        if valid is not None:
+            if valid.all():
+                valid = None  # nothing missing: the unmasked path
+            elif not valid.any():
+                return
+        self._observe(StepRecord(*checked), valid)
 
     def plan(self, com_rel_stance, velocity, target_velocity):
         """Placement p^{n+1} [m] for the touchdown ending the current step.
@@ -123,9 +149,7 @@ class Policy(ABC):
         Returns:
             finite ``(n,)`` placements relative to the COM at touchdown [m].
         """
-        x0 = check_measurement("com_rel_stance", com_rel_stance, self.n)
-        v0 = check_measurement("velocity", velocity, self.n)
-        vd = check_measurement("target_velocity", target_velocity, self.n)
+        x0, v0, vd = _check_stacked(_PLAN_FIELDS, (com_rel_stance, velocity, target_velocity), self.n)
         placement = self._plan(x0, v0, vd)
         if not np.isfinite(placement).all():
             fallback = self.lip_placement(x0, v0, vd)
@@ -146,7 +170,7 @@ class Policy(ABC):
         return self.beta0
 
     # -- for subclasses --------------------------------------------------
-    def _observe(self, record: StepRecord, valid):
+    def _observe(self, record: StepRecord, valid):  # noqa: B027 -- optional: not every policy learns
         """Learn from a validated record (default: nothing to learn)."""
 
     @abstractmethod

@@ -62,9 +62,11 @@ class OnlineEstimationPolicy(Policy):
         self.k_fp = positive_int("policy.k_fp", k_fp)
         positive("policy.gain_vel", gain_vel)
         positive("policy.gain_fp", gain_fp)
-        reg = np.stack([non_negative("policy.reg_vel", reg_vel), non_negative("policy.reg_fp", reg_fp)])
-        if reg.shape != (2, 3):
-            raise ConfigError("policy.reg_vel/reg_fp", reg.tolist(), "need 3 entries each")
+        regs = {"policy.reg_vel": reg_vel, "policy.reg_fp": reg_fp}
+        for field, value in regs.items():
+            if non_negative(field, value).shape != (3,):
+                raise ConfigError(field, value, "needs 3 entries, one per coefficient")
+        reg = np.stack([non_negative(f, v) for f, v in regs.items()])  # (2, 3)
         k = max(self.k_vel, self.k_fp)
         weights = np.zeros((2, k))
         weights[_ALPHA, k - self.k_vel :] = step_weights(self.k_vel, gain_vel)

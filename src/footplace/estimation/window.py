@@ -61,9 +61,9 @@ class FifoWindow:
         shifted_t = np.empty_like(self.targets)
         shifted_t[..., :-1] = self.targets[..., 1:]
         shifted_t[..., -1] = target
-        self.features[...] = np.where(mask[..., None, None], shifted_f, self.features)
-        self.targets[...] = np.where(mask[..., None], shifted_t, self.targets)
-        self.count[...] = np.where(mask, np.minimum(self.count + 1, self.k), self.count)
+        np.copyto(self.features, shifted_f, where=mask[..., None, None])
+        np.copyto(self.targets, shifted_t, where=mask[..., None])
+        np.copyto(self.count, np.minimum(self.count + 1, self.k), where=mask)
 
 
 class WindowedTikhonov:
@@ -109,14 +109,16 @@ class WindowedTikhonov:
         """Push one row per element and re-solve (16) where ready."""
         self.window.push_inplace(row, target, mask)
         ready = self.ready
-        if not ready.any():
+        all_ready = ready.all()
+        if not all_ready and not ready.any():
             return
         theta = tikhonov_solve(
             self.window.features, self.window.targets, self.prior, self.row_weights, self.reg
         )
         if mask is not None:
             ready = ready & mask
-        if ready.all():
+            all_ready = ready.all()
+        if all_ready:
             self.theta[...] = theta
         else:
-            self.theta[...] = np.where(ready[..., None], theta, self.theta)
+            np.copyto(self.theta, theta, where=ready[..., None])

@@ -93,7 +93,9 @@ def evaluate(log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=
     nan_if_fell = np.where(fell, np.nan, 1.0)
     sse_true = np.mean(np.abs(err_true[tail]), axis=0) * nan_if_fell
     sse_meas = np.mean(np.abs(err_meas[tail]), axis=0) * nan_if_fell
-    placement_error = np.mean(np.abs(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
+    placement_error = (
+        np.mean(np.abs(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
+    )
     convergence = settle_time(err_true, log.time_end, tolerance=tolerance) * nan_if_fell
     rms = np.sqrt(np.mean(err_true**2, axis=0)) * nan_if_fell
     recovery = _recovery(log, err_true, events, tolerance) * nan_if_fell

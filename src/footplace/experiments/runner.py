@@ -119,9 +119,11 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
     if policy_takes(method, "filter_time_constant") and "filter_time_constant" not in policy_options:
         # a lag-aware policy knows its robot's own estimator filter (a design value)
         policy_options["filter_time_constant"] = col(
-            lambda s: s.sensor.lowpass_time_constant
-            if s.model.filter_time_constant is None
-            else s.model.filter_time_constant
+            lambda s: (
+                s.sensor.lowpass_time_constant
+                if s.model.filter_time_constant is None
+                else s.model.filter_time_constant
+            )
         )
         policy_options.setdefault("filter_sample_time", sample_time)
     policy = make_policy(
@@ -146,7 +148,9 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
             if tick < steps * ticks_per_step:
                 pushes.setdefault(tick, np.zeros(n))[i] += sign * d.push_velocity
         if d.record_loss_probability > 0:
-            lost[:, i] = np.random.default_rng(stream_seed(seed, LOSSES)).random(steps) < d.record_loss_probability
+            lost[:, i] = (
+                np.random.default_rng(stream_seed(seed, LOSSES)).random(steps) < d.record_loss_probability
+            )
     width = max((len(t) for t in push_times), default=0)
     push_array = np.full((n, width), np.inf)
     for i, t in enumerate(push_times):

@@ -108,7 +108,9 @@ class ModelSpec:
     def __post_init__(self):
         positive("model.com_height", _num("model.com_height", self.com_height))
         if self.filter_time_constant is not None:
-            non_negative("model.filter_time_constant", _num("model.filter_time_constant", self.filter_time_constant))
+            non_negative(
+                "model.filter_time_constant", _num("model.filter_time_constant", self.filter_time_constant)
+            )
 
 
 @dataclass(frozen=True)
@@ -204,7 +206,9 @@ class DisturbanceSpec:
         non_negative("disturbance.push_velocity", _num("disturbance.push_velocity", self.push_velocity))
         window = tuple(float(w) for w in finite("disturbance.push_window", list(self.push_window)))
         if len(window) != 2 or not window[0] < window[1] or window[0] < 0:
-            raise ConfigError("disturbance.push_window", list(self.push_window), "must be [start, end], 0 <= start < end")
+            raise ConfigError(
+                "disturbance.push_window", list(self.push_window), "must be [start, end], 0 <= start < end"
+            )
         object.__setattr__(self, "push_window", window)
         p = _num("disturbance.record_loss_probability", self.record_loss_probability)
         if not 0.0 <= p < 1.0:
@@ -248,7 +252,9 @@ class Scenario:
             raise ConfigError("policy", self.policy, "must be a table of per-method tables")
         ratio = self.sensor.sample_time / self.walker.dt
         if self.sensor.sample_time and (round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio):
-            raise ConfigError("sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt")
+            raise ConfigError(
+                "sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt"
+            )
 
     # -- construction -----------------------------------------------------
     @classmethod
@@ -273,7 +279,9 @@ class Scenario:
             elif key in ("name", "description", "seed", "policy"):
                 top[key] = value
             else:
-                raise UnknownNameError("key", key, sorted([*_SECTIONS, "name", "description", "seed", "policy"]))
+                raise UnknownNameError(
+                    "key", key, sorted([*_SECTIONS, "name", "description", "seed", "policy"])
+                )
         return cls(**top)
 
     @classmethod

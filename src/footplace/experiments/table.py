@@ -103,12 +103,19 @@ class TableOne:
         lines = []
         for r in self.rows():
             ratio = "" if not r["paper_sse"] else f"{r['sse_measured'] / r['paper_sse']:.2f}"
-            lines.append(
-                f"| {r['case']} | {r['method']} | {_fmt(r['sse_measured'])} | {_fmt(r['paper_sse'])} | {ratio} "
-                f"| {_fmt(r['sse_true'])} | {_fmt(r['convergence_time'], '.1f')} | {_fmt(r['placement_error'])} "
-                f"| {_vec(r['alpha'])} | {_vec(r['paper_alpha'])} | {_vec(r['beta'])} | {_vec(r['paper_beta'])} "
-                f"| {r['check']} |"
-            )
+            cells = [
+                r["case"],
+                r["method"],
+                _fmt(r["sse_measured"]),
+                _fmt(r["paper_sse"]),
+                ratio,
+                _fmt(r["sse_true"]),
+                _fmt(r["convergence_time"], ".1f"),
+                _fmt(r["placement_error"]),
+                *(_vec(r[key]) for key in ("alpha", "paper_alpha", "beta", "paper_beta")),
+                r["check"],
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
         return head + "\n".join(lines) + "\n"
 
     def to_csv(self) -> str:

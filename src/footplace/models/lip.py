@@ -112,9 +112,7 @@ def placement_for_velocity(com_position, velocity_initial, target_velocity, step
 
     p* = x_0 + T_c ẋ_0 coth τ_s − T_c ẋ_d csch τ_s   [m], same frame as x_0.
     """
-    return com_position + relative_placement_for_velocity(
-        velocity_initial, target_velocity, step_time, t_c
-    )
+    return com_position + relative_placement_for_velocity(velocity_initial, target_velocity, step_time, t_c)
 
 
 def nominal_alpha(com_height, step_time, gravity=GRAVITY):
@@ -162,9 +160,7 @@ def placement_error(com_error, velocity_error, look_ahead, step_time, t_c):
     ê_p = coth(τ_s) sinh(τ_la) e_x0 + T_c coth(τ_s) cosh(τ_la) e_ẋ0   [m].
     """
     tau_s = np.asarray(step_time, dtype=float) / t_c
-    return t_c / np.tanh(tau_s) * predicted_velocity_error(
-        com_error, velocity_error, look_ahead, t_c
-    )
+    return t_c / np.tanh(tau_s) * predicted_velocity_error(com_error, velocity_error, look_ahead, t_c)
 
 
 def periodic_gait(velocity, step_time, t_c):
@@ -194,5 +190,7 @@ def gait_rms(velocity, step_time, t_c, samples=1000):
     x0, v0 = periodic_gait(velocity, step_time, t_c)
     t = (np.arange(samples) + 0.5) / samples  # fraction of the step, (samples,)
     duration = np.asarray(step_time, dtype=float)[..., None] * t
-    x, v = propagate(np.asarray(x0)[..., None], np.asarray(v0)[..., None], duration, np.asarray(t_c)[..., None])
+    x, v = propagate(
+        np.asarray(x0)[..., None], np.asarray(v0)[..., None], duration, np.asarray(t_c)[..., None]
+    )
     return np.sqrt(np.mean(x**2, axis=-1)), np.sqrt(np.mean(v**2, axis=-1))

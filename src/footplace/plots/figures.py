@@ -24,14 +24,27 @@ _LABELS = {"lip": "LIP model", "online": "online estimation"}
 def _velocity_panel(ax, logs: dict, i: int):
     for method, log in logs.items():
         tr, k = log.trace, _STRIDE
-        ax.plot(tr.time[::k], tr.velocity[::k, i], color=_COLORS.get(method), lw=0.8, label=f"{_LABELS.get(method, method)} (true)")
         ax.plot(
-            tr.time[::k], tr.measured_velocity[::k, i], color=_COLORS.get(method), lw=0.8, ls="--", alpha=0.7,
+            tr.time[::k],
+            tr.velocity[::k, i],
+            color=_COLORS.get(method),
+            lw=0.8,
+            label=f"{_LABELS.get(method, method)} (true)",
+        )
+        ax.plot(
+            tr.time[::k],
+            tr.measured_velocity[::k, i],
+            color=_COLORS.get(method),
+            lw=0.8,
+            ls="--",
+            alpha=0.7,
             label=f"{_LABELS.get(method, method)} (measured)",
         )
         ax.plot(log.time_end, log.velocity_final[:, i], "o", ms=2.5, color=_COLORS.get(method))
     log = next(iter(logs.values()))
-    ax.step(log.time_end, log.target_velocity[:, i], where="pre", color="k", lw=0.8, label="target $\\dot x_d$")
+    ax.step(
+        log.time_end, log.target_velocity[:, i], where="pre", color="k", lw=0.8, label="target $\\dot x_d$"
+    )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("COM velocity [m/s]")
     ax.legend(fontsize=7, ncol=2, loc="lower right")
@@ -67,8 +80,13 @@ def figure_velocity_and_coefficients(table: TableOne, i: int, title: str, error_
         ax = axes[1]
         for method, log in table.logs.items():
             tr, k = log.trace, _STRIDE
-            ax.plot(tr.time[::k], tr.measured_velocity[::k, i] - tr.velocity[::k, i], color=_COLORS.get(method), lw=0.7,
-                    label=_LABELS.get(method, method))
+            ax.plot(
+                tr.time[::k],
+                tr.measured_velocity[::k, i] - tr.velocity[::k, i],
+                color=_COLORS.get(method),
+                lw=0.7,
+                label=_LABELS.get(method, method),
+            )
         ax.set_ylabel("$e_{\\dot x}$ = measured − true [m/s]")
         ax.set_xlabel("time [s]")
         ax.set_title("(b) effect of noise and filtering on the velocity reading")

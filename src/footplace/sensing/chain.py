@@ -81,7 +81,12 @@ class SensorChain:
         """
         ts = dt if sample_time is None else sample_time
         noise_std = non_negative("sensor.noise_std", noise_std)
-        noise_std = noise_std.reshape(2, -1) if noise_std.ndim <= 1 else noise_std
+        try:  # scalar, (2,) or (2, n): one σ per channel, per walker optional
+            noise_std = np.broadcast_to(
+                noise_std.reshape(2, -1) if noise_std.ndim == 1 else noise_std, (2, n)
+            )
+        except ValueError:
+            raise ConfigError("sensor.noise_std", noise_std.tolist(), f"must broadcast to (2, {n})") from None
         tau = non_negative("sensor.lowpass_time_constant", lowpass_time_constant)
         delay = non_negative("sensor.transport_delay", transport_delay)
         bias = finite("sensor.com_position_bias", com_position_bias)
@@ -104,6 +109,7 @@ class SensorChain:
         for stage in self.stages:
             out = stage.reset(out)
         self.output = np.array(out)
+        self._held = self.output  # the held sample when no stage keeps one
         self._since_sample = 0
 
     def tick(self, signal):
@@ -114,5 +120,8 @@ class SensorChain:
             out = signal
             for stage in self.stages:
                 out = stage.process(out)
+            if out is signal:  # no stage owns a copy: hold one, or the caller's next write shows through
+                self._held[...] = signal
+                out = self._held
             self.output = out
         return self.output

@@ -18,6 +18,27 @@ from footplace.errors import ConfigError
 __all__ = ["Stage", "WhiteNoise", "LowPass", "TransportDelay", "Bias"]
 
 
+def empty_aligned(shape):
+    """An uninitialised float array starting on a 64-byte (cache-line) boundary.
+
+    Vectorised numpy loops run markedly faster when their output starts on a
+    cache line. Long rows (last axis ≥ 1024) are padded to whole cache lines
+    so that every row starts on one; the result is then a non-contiguous view.
+    Short rows are left contiguous: there numpy's per-call overhead dominates,
+    and a contiguous array is the cheaper one to loop over. For the stages'
+    and the walker's per-tick buffers.
+    """
+    shape = tuple(int(d) for d in np.atleast_1d(shape))
+    if not shape:
+        return np.empty(())
+    per_line = 64 // 8  # float64 per cache line
+    width = -(-shape[-1] // per_line) * per_line if shape[-1] >= 1024 else shape[-1]
+    rows = int(np.prod(shape[:-1], dtype=np.int64))
+    raw = np.empty(rows * width + per_line)
+    start = (-raw.ctypes.data % 64) // 8
+    return raw[start : start + rows * width].reshape(*shape[:-1], width)[..., : shape[-1]]
+
+
 class Stage:
     """Base of the stages: identity with no memory."""
 
@@ -40,7 +61,9 @@ class WhiteNoise(Stage):
     Each walker draws from its own ``numpy.random.Generator(PCG64(seed))``,
     so its noise does not depend on which other walkers share the batch.
     Samples are drawn ``block`` at a time per walker (a walker's stream is
-    the same whatever the block size).
+    the same whatever the block size): sample k of channel c is entry
+    ``k · channels + c`` of the walker's ``standard_normal`` stream, times
+    σ of that channel and walker.
 
     Args:
         std: standard deviation per channel and walker, broadcasting to
@@ -49,31 +72,59 @@ class WhiteNoise(Stage):
         block: samples drawn per refill.
     """
 
+    _TILE = 64
+    """Walkers drawn and transposed together in a refill.
+
+    A generator writes one walker's block contiguously, ``(block, channels)``,
+    while a tick reads one sample of every walker, ``(channels, n)``; the
+    transposition between the two is done a tile of walkers at a time so
+    that it happens in cache.
+    """
+
     def __init__(self, std, seeds, block=512):
         # exact Python ints: a numpy array of mixed 64-bit seeds would round them
         self.seeds = [int(seeds)] if np.ndim(seeds) == 0 else [int(s) for s in seeds]
-        n = len(self.seeds)
         self.std = non_negative("sensor.noise_std", std)
         self.block = positive_int("block", block)
+        self._buffer = None
+        self._rngs = None
         self.reset(None)
 
     def reset(self, signal):
-        self._rngs = [np.random.default_rng(s) for s in self.seeds]
-        self._buffer = None
+        # Seeding a generator costs far more than restoring its state, so the
+        # generators are built once per seed list and rewound on later resets.
+        seeds = [int(s) for s in self.seeds]
+        if self._rngs is None or seeds != self._rng_seeds:
+            self._rng_seeds = seeds
+            self._rngs = [np.random.default_rng(s) for s in seeds]
+            self._initial_states = [rng.bit_generator.state for rng in self._rngs]
+        elif self._drawn:
+            for rng, state in zip(self._rngs, self._initial_states, strict=True):
+                rng.bit_generator.state = state
+        self._drawn = False
         self._cursor = self.block
         return signal
 
     def _refill(self, channels):
         n = len(self._rngs)
-        buffer = np.empty((self.block, channels, n))
-        for i, rng in enumerate(self._rngs):
-            buffer[:, :, i] = rng.standard_normal((self.block, channels))
         try:
-            buffer *= np.broadcast_to(self.std, (channels, n))
+            std = np.broadcast_to(self.std, (channels, n))
         except ValueError:
-            raise ConfigError("sensor.noise_std", self.std.tolist(), f"must broadcast to ({channels}, {n})") from None
-        self._buffer = buffer
-        self._out = np.empty((channels, n))
+            raise ConfigError(
+                "sensor.noise_std", self.std.tolist(), f"must broadcast to ({channels}, {n})"
+            ) from None
+        if self._buffer is None or self._buffer.shape != (self.block, channels, n):
+            self._buffer = empty_aligned((self.block, channels, n))  # σ · samples, (block, channels, n)
+            self._out = empty_aligned((channels, n))
+            self._draws = np.empty((min(self._TILE, n), self.block, channels))  # one tile of walkers
+        draws, tile = self._draws, len(self._draws)
+        self._drawn = True
+        for first in range(0, n, tile):
+            walkers = slice(first, min(first + tile, n))
+            width = walkers.stop - first
+            for row, rng in zip(draws, self._rngs[walkers], strict=False):  # last tile: fewer
+                rng.standard_normal(out=row)  # this walker's next (block, channels) samples
+            np.multiply(draws[:width].transpose(1, 2, 0), std[:, walkers], out=self._buffer[:, :, walkers])
         self._cursor = 0
 
     def process(self, signal):
@@ -106,8 +157,10 @@ class LowPass(Stage):
         self._y = None
 
     def reset(self, signal):
-        self._y = np.array(signal, dtype=float)
-        self._tmp = np.empty_like(self._y)
+        signal = np.asarray(signal, dtype=float)
+        self._y = empty_aligned(signal.shape)
+        self._y[...] = signal
+        self._tmp = empty_aligned(signal.shape)
         return self._y.copy()
 
     def process(self, signal):

@@ -31,8 +31,9 @@ import numpy as np
 from footplace._validate import finite, positive, positive_int
 from footplace.control import Policy, StepRecord
 from footplace.errors import ConfigError
-from footplace.models import GRAVITY, relative_placement_for_velocity, time_constant
+from footplace.models import GRAVITY, propagate, relative_placement_for_velocity, time_constant
 from footplace.sensing import POSITION, VELOCITY, SensorChain
+from footplace.sensing.stages import empty_aligned
 
 __all__ = ["SagittalWalker", "StepLog", "TickTrace", "Status"]
 
@@ -149,7 +150,9 @@ class SagittalWalker:
         self.initial_com_rel_stance = np.broadcast_to(
             finite("walker.initial_com_rel_stance", initial_com_rel_stance), (self.n,)
         )
-        self.initial_velocity = np.broadcast_to(finite("walker.initial_velocity", initial_velocity), (self.n,))
+        self.initial_velocity = np.broadcast_to(
+            finite("walker.initial_velocity", initial_velocity), (self.n,)
+        )
         self.gravity = float(positive("gravity", gravity))
         self.sensor = sensor if sensor is not None else SensorChain([], self.dt)
         if abs(self.sensor.dt - self.dt) > 1e-12:
@@ -181,8 +184,13 @@ class SagittalWalker:
             raise ConfigError("policy.n", policy.n, f"must equal walker n={self.n}")
         n, m = self.n, self.ticks_per_step
         targets = np.broadcast_to(finite("walker.target_velocity", target_velocity), (steps + 1, n))
-        lost = np.zeros((steps, n), bool) if lost_records is None else np.broadcast_to(lost_records, (steps, n))
-        pushes = {} if pushes is None else {int(k): np.broadcast_to(finite("push", dv), (n,)) for k, dv in pushes.items()}
+        lost = (
+            np.zeros((steps, n), bool) if lost_records is None else np.broadcast_to(lost_records, (steps, n))
+        )
+        if pushes is None:
+            pushes = {}
+        else:
+            pushes = {int(k): np.broadcast_to(finite("push", dv), (n,)) for k, dv in pushes.items()}
 
         log = {name: np.zeros((steps, n)) for name in _STEP_FIELDS}
         alpha_log, beta_log = np.zeros((steps, n, 3)), np.zeros((steps, n, 3))
@@ -191,19 +199,26 @@ class SagittalWalker:
             total = steps * m + 1
             tr = {name: np.zeros((total, n)) for name in ("x", "v", "mx", "mv")}
 
-        a = np.array(self._phi[0])
-        b = np.array(self._phi[1])
-        c = np.array(self._phi[2])
-        x = self.initial_com_rel_stance.astype(float).copy()
-        stance = np.zeros(n)
-        signal = np.empty((2, n))
-        v = signal[VELOCITY]  # view: the velocity state lives in the signal
+        # One (3, n) array holds the sensor input in rows 0-1 ([POSITION, VELOCITY])
+        # and the LIP state [ẋ, x − p*] in rows 1-2: no copy between them per tick.
+        rows = empty_aligned((3, n))
+        signal, lip_state = rows[:2], rows[1:]  # views, (2, n) each
+        position, v, x = rows[POSITION], rows[VELOCITY], rows[2]
+        swapped = lip_state[::-1]  # [x − p*, ẋ], a view
+        # Φ(dt) on [ẋ, x]: ẋ ← a ẋ + c x, x ← a x + b ẋ
+        a = empty_aligned(n)  # cosh τ, on both rows
+        a[:] = self._phi[0]
+        cross = empty_aligned((2, n))  # [c; b]
+        cross[0], cross[1] = self._phi[2], self._phi[1]
+        cross_terms = empty_aligned((2, n))
+        x[:] = self.initial_com_rel_stance
         v[:] = self.initial_velocity
-        signal[POSITION] = stance + x
+        stance = empty_aligned(n)  # p*, world frame [m]
+        stance[:] = 0.0
+        np.add(stance, x, out=position)
         sensor = self.sensor
         sensor.reset(signal)
         status = np.zeros(n, np.int8)
-        t1, t2 = np.empty(n), np.empty(n)
         prev = None
         began = -(sensor.output[POSITION] - stance)  # p̃ = −x̃_0 for the first step
         tick = 0
@@ -222,6 +237,9 @@ class SagittalWalker:
             meas = sensor.output
             mx0 = meas[POSITION] - stance
             mv0 = meas[VELOCITY].copy()
+            if not active.all():  # a frozen walker's readings are meaningless: plan from rest
+                mx0[~active] = 0.0
+                mv0[~active] = 0.0
             if prev is not None:  # the record of step − 1, completed just now
                 valid = active & ~lost[step - 1]
                 policy.observe(StepRecord(prev[0], prev[1], mv0, prev[2]), valid)
@@ -231,27 +249,24 @@ class SagittalWalker:
             bad = active & ~np.isfinite(placement)
             if bad.any():  # a policy bug: freeze that walker, never propagate it
                 status[bad] = Status.NONFINITE_PLACEMENT
-                placement = np.where(bad, 0.0, placement)
+            placement = np.where(status == Status.WALKING, placement, 0.0)
             log["com_rel_stance"][step] = x
             log["velocity_initial"][step] = v
             log["measured_com_rel_stance"][step] = mx0
             log["measured_velocity_initial"][step] = mv0
-            self._freeze(status, a, b, c, v)
+            self._freeze(status, a, cross, v)
 
-            for _ in range(m):
+            for k in range(m):
                 dv = pushes.get(tick)
                 tick += 1
                 if dv is not None:
                     v += np.where(status == Status.WALKING, dv, 0.0)
-                    self._fall_check(status, np.abs(x) > self.reach)
-                    self._freeze(status, a, b, c, v)
-                np.multiply(b, v, out=t1)
-                np.multiply(c, x, out=t2)
-                x *= a
-                x += t1
-                v *= a
-                v += t2
-                np.add(stance, x, out=signal[POSITION])
+                    self._fall_check(status, self._leaves_reach(x, v, (m - k) * self.dt))
+                    self._freeze(status, a, cross, v)
+                np.multiply(cross, swapped, out=cross_terms)  # [c x; b ẋ]
+                lip_state *= a
+                lip_state += cross_terms
+                np.add(stance, x, out=position)
                 sensor.tick(signal)
                 if trace:
                     record_trace(tick)
@@ -272,13 +287,13 @@ class SagittalWalker:
             fell = active & ((np.abs(x) > self.reach) | (np.abs(realized) > self.reach))
             self._fall_check(status, fell)
             moving = status == Status.WALKING
-            x = np.where(moving, -realized, x)
-            stance = np.where(moving, new_stance, stance)
-            np.add(stance, x, out=signal[POSITION])
+            np.copyto(x, -realized, where=moving)
+            np.copyto(stance, new_stance, where=moving)
+            np.add(stance, x, out=position)
             status_log[step] = status
             prev = (mx0, mv0, began)
             began = placement
-            self._freeze(status, a, b, c, v)
+            self._freeze(status, a, cross, v)
 
         trace_out = None
         if trace:
@@ -300,16 +315,30 @@ class SagittalWalker:
             **log,
         )
 
+    def _leaves_reach(self, x, v, remaining):
+        """Whether the arc from (x, ẋ) over ``remaining`` [s] ends beyond reach.
+
+        |x| is largest at an end of a LIP arc, so this is exact for the rest of
+        the step; a push so large that the arc overflows counts as a fall.
+        """
+        with np.errstate(over="ignore", invalid="ignore"):
+            x_end, _ = propagate(x, v, remaining, self.t_c)
+            return (np.abs(x) > self.reach) | ~(np.abs(x_end) <= self.reach)
+
     @staticmethod
     def _fall_check(status, fell):
         status[fell & (status == Status.WALKING)] = Status.FALLEN
 
     @staticmethod
-    def _freeze(status, a, b, c, v):
-        """Stop the dynamics of every walker that is not walking (in place)."""
+    def _freeze(status, a, cross, v):
+        """Stop the dynamics of every walker that is not walking (in place).
+
+        Φ becomes [[1, 0], [0, 1]] for it (``a`` = 1, ``cross`` = 0) and ẋ = 0.
+        """
         stopped = status != Status.WALKING
         if stopped.any():
-            a[stopped], b[stopped], c[stopped] = 1.0, 0.0, 0.0
+            a[stopped] = 1.0
+            cross[:, stopped] = 0.0
             v[stopped] = 0.0
 
 
