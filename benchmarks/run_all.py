@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 
+import bench_reproduce  # noqa: E402
 import bench_touchdown  # noqa: E402
 import bench_walker  # noqa: E402
 
@@ -50,7 +51,7 @@ def machine_lines():
     ]
 
 
-def table(walker, touchdown):
+def table(walker, touchdown, reproduce):
     rows = [("quantity", "N", "measured", "goal"), ("---", "---:", "---:", "---:")]
     for n, r in walker["vectorised"].items():
         goal = "≥ 3e7" if n == walker["ratio_n"] else ""
@@ -62,6 +63,7 @@ def table(walker, touchdown):
     for name, r in touchdown.items():
         latency = f"{r['touchdown']['median']:.1f}"
         rows.append((f"touchdown observe + plan, {name} [µs]", "1", latency, "≤ 20"))
+    rows.append(("`footplace reproduce`, whole process [s]", "", f"{reproduce['median']:.2f}", "< 2"))
     return ["| " + " | ".join(row) + " |" for row in rows]
 
 
@@ -71,7 +73,8 @@ def main():
     args = parser.parse_args()
     walker = bench_walker.measure(args.quick)
     touchdown = bench_touchdown.measure(args.quick)
-    lines = ["## footplace benchmarks", "", *machine_lines(), "", *table(walker, touchdown), ""]
+    reproduce = bench_reproduce.measure(2 if args.quick else 5)
+    lines = ["## footplace benchmarks", "", *machine_lines(), "", *table(walker, touchdown, reproduce), ""]
     lines.append(
         "Case 2: COM height 1.2 m (true and model), T = 0.5 s, dt = 1 ms, target 0.5 m/s, "
         "110 dB sensor noise, 6.2 ms low-pass. Medians over repeated runs."

@@ -5,6 +5,7 @@ Rendered with matplotlib's Agg backend (no display needed).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -125,13 +126,40 @@ def write_figures(table: TableOne, out_dir) -> list[Path]:
             table, names.index("case4"), "Fig. 7 — Case 4: −0.01 m COM reading offset", True
         ),
     }
-    paths = []
-    for name, make in specs.items():
-        fig = make()
-        fig.savefig(out / name, dpi=90)
-        plt.close(fig)
-        paths.append(out / name)
-    return paths
+
+    def render(names):
+        for name in names:
+            fig = specs[name]()
+            fig.savefig(out / name, dpi=90)
+            plt.close(fig)
+
+    order = list(specs)
+    _render_on_two_cores(render, order[1::2], order[0::2])
+    return [out / name for name in order]
+
+
+def _render_on_two_cores(render, first, second):
+    """``render(first)`` in a forked child while this process does ``render(second)``.
+
+    Rendering is matplotlib-bound and single-threaded; on a POSIX machine with
+    more than one core a fork (no re-import, no pickling) halves the wall time.
+    Elsewhere both halves render here. A failed child is re-done here.
+    """
+    if not hasattr(os, "fork") or (os.cpu_count() or 1) < 2:
+        render(first + second)
+        return
+    pid = os.fork()
+    if pid == 0:  # the child: render, then leave without running the parent's cleanup
+        code = 0
+        try:
+            render(first)
+        except BaseException:  # noqa: BLE001 - any failure is reported by the exit code
+            code = 1
+        os._exit(code)
+    render(second)
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        render(first)
 
 
 def figure_run(log, method: str, title: str, i: int = 0):
