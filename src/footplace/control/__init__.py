@@ -7,7 +7,8 @@ from footplace.control.integral import LipIntegralPolicy
 from footplace.control.lip import LipPolicy
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.control.raibert import RaibertPolicy
-from footplace.control.registry import POLICIES, make_policy, policy_takes
+from footplace.control.registry import POLICIES, make_policy
+from footplace.control.robust import OnlineRobustPolicy
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy
 
@@ -19,6 +20,7 @@ __all__ = [
     "LipPolicy",
     "OnlineEstimationPolicy",
     "OnlineLagPolicy",
+    "OnlineRobustPolicy",
     "OnlineRlsPolicy",
     "RaibertPolicy",
     "YouRegressionPolicy",
@@ -26,5 +28,4 @@ __all__ = [
     "StepRecord",
     "check_measurement",
     "make_policy",
-    "policy_takes",
 ]

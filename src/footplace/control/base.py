@@ -101,6 +101,10 @@ class Policy(ABC):
     """
 
     name: ClassVar[str] = "policy"
+    knows_sensor_filter: ClassVar[bool] = False
+    """True for a policy told the robot's own estimator filter: it takes
+    ``filter_time_constant`` [s] and ``filter_sample_time`` [s], and the
+    experiment runner passes it the scenario's (a design value of the robot)."""
 
     def __init__(self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY):
         self.n = positive_int("n", n)

@@ -11,11 +11,12 @@ from footplace.control.integral import LipIntegralPolicy
 from footplace.control.lip import LipPolicy
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.control.raibert import RaibertPolicy
+from footplace.control.robust import OnlineRobustPolicy
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy
 from footplace.errors import UnknownNameError
 
-__all__ = ["POLICIES", "make_policy", "policy_takes"]
+__all__ = ["POLICIES", "make_policy"]
 
 POLICIES: dict[str, type[Policy]] = {
     LipPolicy.name: LipPolicy,
@@ -27,6 +28,7 @@ POLICIES: dict[str, type[Policy]] = {
     LipIntegralPolicy.name: LipIntegralPolicy,
     OnlineRlsPolicy.name: OnlineRlsPolicy,
     OnlineLagPolicy.name: OnlineLagPolicy,
+    OnlineRobustPolicy.name: OnlineRobustPolicy,
 }
 
 
@@ -48,8 +50,3 @@ def make_policy(method: str, **kwargs) -> Policy:
                 raise UnknownNameError(f"option of policy {method!r}", key, known)
     return cls(**kwargs)
 
-
-def policy_takes(method: str, option: str) -> bool:
-    """Whether the policy registered as ``method`` accepts keyword ``option``."""
-    cls = POLICIES.get(method)
-    return cls is not None and option in inspect.signature(cls.__init__).parameters

@@ -186,4 +186,5 @@ class OnlineLagPolicy(OnlineRlsPolicy):
     """
 
     name = "online_lag"
+    knows_sensor_filter = True
     default_filter_time_constant = 0.0062

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace.control import Policy, make_policy, policy_takes
+from footplace.control import POLICIES, Policy, make_policy
 from footplace.errors import ConfigError
 from footplace.experiments.scenario import Scenario
 from footplace.models import gait_rms, time_constant
@@ -116,7 +116,8 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
             raise ConfigError(f"policy.{method}", options[0], "must be the same for every walker of a batch")
         policy_options = options[0]
     policy_options = dict(policy_options)
-    if policy_takes(method, "filter_time_constant") and "filter_time_constant" not in policy_options:
+    lag_aware = method in POLICIES and POLICIES[method].knows_sensor_filter
+    if lag_aware and "filter_time_constant" not in policy_options:
         # a lag-aware policy knows its robot's own estimator filter (a design value)
         policy_options["filter_time_constant"] = col(
             lambda s: (

@@ -1,0 +1,217 @@
+"""Online estimation that keeps pushed steps out of its regression windows.
+
+A push (an unmodelled velocity impulse Δẋ at time t within step n) makes
+that step's end velocity x̃̇_f^n differ from what the velocity map predicts
+by about Δẋ cosh((T − t)/T_c), and the step's record enters *both*
+regressions, as the target of its α row and as a regressor of its β row.
+The online estimators take it for ordinary data: the offsets α3, β3 absorb
+it, and the error decays only as fast as the window forgets the row. This
+variant tests each completed record against the current estimate first
+(innovation gating) and hands an outlier to the estimator as a missing
+record.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace._validate import positive, positive_int
+from footplace.control.variants import OnlineRlsPolicy
+from footplace.models import GRAVITY
+
+__all__ = ["OnlineRobustPolicy"]
+
+MAD_TO_SIGMA = 1.4826
+"""σ of a zero-mean normal variable per unit of its median |r|: 1 / Φ⁻¹(3/4) [–]."""
+
+_ALPHA, _BETA = 0, 1  # stage axis, as in OnlineEstimationPolicy
+
+
+class OnlineRobustPolicy(OnlineRlsPolicy):
+    """:class:`OnlineRlsPolicy` (lag-aware when given τ_f) with an innovation gate.
+
+    Before the record of step n enters the windows, its innovation in each
+    stage under the current estimate (α, β) is formed, both expressed as an
+    end-of-step velocity error [m/s]:
+
+        r_α = x̃̇_f^n − [x̃_0^n, x̃̇_0^n, 1] α                  (eq. (18))
+        r_β = (p̃^n − [x̃̇_f^{n−1}, x̃̇_f^n, 1] β) / |β0_2|      (eq. (20))
+
+    with |β0_2| = T_c csch τ_s the nominal sensitivity of the placement to
+    x̃̇_f^n, so that a push moving x̃̇_f^n by δ gives |r_α| ≈ |r_β| ≈ |δ|.
+    Each stage keeps, per walker, a robust scale of its recent innovations,
+    the normal-consistent median absolute innovation over the last
+    ``scale_window`` records, σ̂ = 1.4826 med |r|, and the gate
+
+        γ = max(k σ̂, γ_min).
+
+    A walker's record is *rejected* — given to the estimator as missing,
+    exactly like a lost record — when its gate is armed and |r_α| > γ_α or
+    |r_β| > γ_β, unless the previous ``max_rejections`` records were all
+    rejected: then it is accepted, and so is every following record until
+    one falls inside the gate again, so that a lasting change of the robot
+    (a new COM bias, a model-height error) is learned m steps late rather
+    than never (sooner if m exceeds half the scale window: the clipped
+    outliers then lift the median and open the gate first). Every valid record enters the scale window with
+    min(|r|, γ) (an outlier counts at the gate: it cannot widen the gate
+    for the next push, while a persistent change still opens it).
+
+    What is gated, and why:
+
+    * Both rows of a record together: a record is one step, and a push
+      corrupts x̃̇_f^n, which is the α row's target and a β row regressor.
+    * The step *after* a push only by its own innovation. Its rows start
+      from the pushed state but obey the same maps — its β row pairs the
+      pushed x̃̇_f^n with the placement actually taken and the end velocity
+      it actually produced — so they are data, not disturbance. When the
+      filter carries a push from a step's last milliseconds into the next
+      reading, that record's innovation is large and it is gated too.
+      (Measured on ``sweeps/push_3x0p3``, 20 seeds: also rejecting the
+      record after each rejection raised the median recovery time from
+      4.0 s to 4.5 s; widening the gate in proportion to the record's
+      distance from the window's data, to admit more of the recovery
+      steps, did the same.)
+
+    What the policy assumes: disturbances are short against a step and
+    rare — fewer than ``max_rejections`` outlying records in a row and
+    fewer than half of any ``scale_window``; ordinary innovations are
+    zero-mean; the estimate has seen the robot before it judges it: a
+    walker's gate is armed only once its scale window is full
+    (``scale_window`` valid records, 4 s at the defaults), and until then
+    every record is accepted, as the parent policy would. Missing records
+    (``valid`` False) change nothing, neither scale nor rejection count.
+    With exact sensing on the period-one gait every innovation is zero and
+    the policy is :class:`OnlineRlsPolicy`.
+
+    Defaults (set on the paper's Cases 2–4 and the ±0.3 m/s push sweep):
+
+    * ``gate_sigmas`` k = 4: at 110 dB σ̂ ~ 1e-4 m/s and the floor decides;
+      at 20 dB σ̂ ≈ 0.035 m/s and the run stays within 1 % of the parent's.
+    * ``gate_floor`` γ_min = 0.05 m/s: once the gate is armed, ordinary
+      innovations stay below 0.045 m/s in Cases 2–4 and the bias (±3 cm),
+      height (±10 %, +20 %), command, record-loss and 40 dB sweeps; where
+      they do not (20 dB noise, 30 ms lag, the −20 % height case, which
+      the parent does not stabilise either) the median scale has widened
+      the gate first. A 0.3 m/s push gives 0.3–0.65 m/s (measured on the
+      push sweep; 0.08 m/s for one 2.5 ms before a touchdown, whose
+      remainder the filter carries into the next record: 0.47 m/s there).
+    * ``max_rejections`` m = 3: a push corrupts one record, two when it
+      comes at a touchdown; a genuine change is learned 1.5 s late at
+      T = 0.5 s.
+    * ``scale_window`` = 8 records, enough for a median that ignores two
+      outliers and a warm-up shorter than the 5 s before the first push.
+
+    Args:
+        com_height, step_time, n, gravity: see :class:`Policy`.
+        forgetting, window, gain, reg_vel, reg_fp, filter_time_constant,
+            filter_sample_time: see :class:`OnlineRlsPolicy` (the runner
+            passes the robot's own filter τ_f, as to ``online_lag``).
+        gate_sigmas: k [–].
+        gate_floor: γ_min [m/s].
+        max_rejections: m, consecutive rejections after which records are
+            accepted again.
+        scale_window: records in the running scale, and the warm-up.
+
+    Attributes:
+        rejections: consecutive rejected records per walker, ``(n,)``.
+        rejected: whether each walker's last valid record was rejected, ``(n,)``.
+
+    Raises:
+        ConfigError: one of the fields above is invalid.
+    """
+
+    name = "online_robust"
+    knows_sensor_filter = True
+
+    def __init__(
+        self,
+        com_height=1.2,
+        step_time=0.5,
+        *,
+        n=1,
+        gravity=GRAVITY,
+        forgetting=0.8,
+        window=40,
+        gain=0.6,
+        reg_vel=(0.1, 0.1, 0.001),
+        reg_fp=(0.1, 0.1, 0.001),
+        filter_time_constant=None,
+        filter_sample_time=0.001,
+        gate_sigmas=4.0,
+        gate_floor=0.05,
+        max_rejections=3,
+        scale_window=8,
+    ):
+        super().__init__(
+            com_height,
+            step_time,
+            n=n,
+            gravity=gravity,
+            forgetting=forgetting,
+            window=window,
+            gain=gain,
+            reg_vel=reg_vel,
+            reg_fp=reg_fp,
+            filter_time_constant=filter_time_constant,
+            filter_sample_time=filter_sample_time,
+        )
+        self.gate_sigmas = float(positive("policy.gate_sigmas", gate_sigmas))
+        self.gate_floor = float(positive("policy.gate_floor", gate_floor))
+        self.max_rejections = positive_int("policy.max_rejections", max_rejections)
+        self.scale_window = positive_int("policy.scale_window", scale_window)
+        # stage residual per m/s of end velocity: 1 for α, |∂p/∂x̃̇_f| = T_c csch τ_s for β
+        self._per_velocity = np.stack([np.ones(self.n), np.abs(self.beta0[:, 1])], axis=-1)  # (n, 2)
+        self._scale_window = np.zeros((self.n, 2, self.scale_window))  # min(|r|, γ), newest last [m/s]
+        self._scale_count = np.zeros(self.n, dtype=np.int64)
+        self.rejections = np.zeros(self.n, dtype=np.int64)
+        self.rejected = np.zeros(self.n, dtype=bool)
+
+    def reset(self):
+        super().reset()
+        self._scale_window[...] = 0.0
+        self._scale_count[...] = 0
+        self.rejections[...] = 0
+        self.rejected[...] = False
+
+    def innovations(self, record):
+        """|r_α|, |r_β| of ``record`` under the current estimate, ``(n, 2)`` [m/s]."""
+        theta = self.estimator.theta
+        alpha, beta = theta[:, _ALPHA], theta[:, _BETA]  # (n, 3) each
+        r_alpha = record.velocity_final - (
+            alpha[:, 0] * record.com_rel_stance + alpha[:, 1] * record.velocity_initial + alpha[:, 2]
+        )
+        r_beta = record.placement - (
+            beta[:, 0] * record.velocity_initial + beta[:, 1] * record.velocity_final + beta[:, 2]
+        )
+        return np.abs(np.stack([r_alpha, r_beta], axis=-1)) / self._per_velocity
+
+    def gate(self):
+        """Current gates γ_α, γ_β per walker, ``(n, 2)`` [m/s]; inf where not yet armed."""
+        sigma = MAD_TO_SIGMA * np.median(self._scale_window, axis=-1)  # (n, 2)
+        gate = np.maximum(self.gate_sigmas * sigma, self.gate_floor)
+        armed = self._scale_count >= self.scale_window
+        return np.where(armed[:, None], gate, np.inf)
+
+    def _observe(self, record, valid):
+        present = np.ones(self.n, dtype=bool) if valid is None else valid
+        with np.errstate(invalid="ignore"):  # a missing entry may hold a non-finite value
+            innovation = self.innovations(record)  # (n, 2)
+        innovation = np.where(present[:, None], innovation, 0.0)
+        gate = self.gate()
+        inside = np.all(innovation <= gate, axis=-1)  # (n,)
+        accept = present & (inside | (self.rejections >= self.max_rejections))
+        reject = present & ~accept
+
+        self.rejections[present & inside] = 0
+        self.rejections[reject] += 1
+        np.copyto(self.rejected, reject, where=present)
+        shifted = np.concatenate(
+            [self._scale_window[..., 1:], np.minimum(innovation, gate)[..., None]], axis=-1
+        )  # (n, 2, scale_window)
+        np.copyto(self._scale_window, shifted, where=present[:, None, None])
+        self._scale_count += present
+
+        if accept.all():
+            super()._observe(record, None)
+        elif accept.any():
+            super()._observe(record, accept)
