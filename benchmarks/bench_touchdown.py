@@ -29,7 +29,10 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import timeit  # noqa: E402
+from dataclasses import astuple  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -38,6 +41,7 @@ from footplace.control import LipPolicy, OnlineEstimationPolicy, StepRecord  # n
 
 NUMBER, REPEAT = 200, 200  # calls per timing, timings (the median is reported)
 QUICK_NUMBER, QUICK_REPEAT = 50, 20
+BATCH = 1000  # a batch size where the per-call overhead is amortised
 
 
 def case2_records(steps=40):
@@ -57,10 +61,15 @@ def case2_records(steps=40):
     return rows
 
 
-def time_touchdown(policy_class, number=NUMBER, repeat=REPEAT):
-    """Median, min and max of one observe + plan [µs], and of each alone."""
-    policy = policy_class(COM_HEIGHT, STEP_TIME, n=1)
+def time_touchdown(policy_class, number=NUMBER, repeat=REPEAT, n=1):
+    """Median, min and max of one observe + plan [µs] for a batch of ``n``, and of each alone."""
+    policy = policy_class(COM_HEIGHT, STEP_TIME, n=n)
     rows = case2_records()
+    if n > 1:  # the same walk for every walker of the batch
+        rows = [
+            (StepRecord(*(np.repeat(f, n) for f in astuple(rec))), *(np.repeat(a, n) for a in rest))
+            for rec, *rest in rows
+        ]
     for record, *_ in rows:  # fill every window
         policy.observe(record)
     cycle = itertools.cycle(rows)
@@ -90,7 +99,11 @@ def time_touchdown(policy_class, number=NUMBER, repeat=REPEAT):
 def measure(quick=False):
     """Touchdown latencies of both policies, as a dict."""
     number, repeat = (QUICK_NUMBER, QUICK_REPEAT) if quick else (NUMBER, REPEAT)
-    return {cls.__name__: time_touchdown(cls, number, repeat) for cls in (LipPolicy, OnlineEstimationPolicy)}
+    classes = (LipPolicy, OnlineEstimationPolicy)
+    results = {cls.__name__: time_touchdown(cls, number, repeat) for cls in classes}
+    batch = time_touchdown(OnlineEstimationPolicy, max(number // 10, 5), repeat, n=BATCH)
+    results[f"OnlineEstimationPolicy, N={BATCH}"] = batch
+    return results
 
 
 def report(results):

@@ -73,9 +73,9 @@ def make_case2(n, policy_class=OnlineEstimationPolicy, noise_std=None):
     return walker, policy_class(COM_HEIGHT, STEP_TIME, n=n)
 
 
-def time_vectorised(n, steps, runs, policy_class=OnlineEstimationPolicy):
+def time_vectorised(n, steps, runs, policy_class=OnlineEstimationPolicy, noise_std=None):
     """Walker-ticks/s of ``SagittalWalker.run`` (median, min, max over ``runs``)."""
-    walker, policy = make_case2(n, policy_class)
+    walker, policy = make_case2(n, policy_class, noise_std)
     policy.reset()
     walker.run(policy, steps, TARGET_VELOCITY)  # warm-up: buffers, caches
     seconds = []
@@ -187,6 +187,8 @@ def measure(quick=False):
         results["vectorised"][n] = time_vectorised(n, steps, runs)
     results["scalar"] = time_scalar(*(QUICK_SCALAR if quick else SCALAR))
     largest = max(results["vectorised"])
+    n, steps, runs = (QUICK_SIZES if quick else SIZES)[-1]
+    results["noise_off"] = {n: time_vectorised(n, steps, runs, noise_std=(0.0, 0.0))}
     results["ratio"] = results["vectorised"][largest]["rate_median"] / results["scalar"]["rate_median"]
     results["ratio_n"] = largest
     return results
@@ -200,6 +202,11 @@ def report(results):
     for n, r in results["vectorised"].items():
         lines.append(
             f"{'SagittalWalker N=' + str(n):24s}{r['rate_median']:16.3e}"
+            f"{r['rate_min']:14.3e} .. {r['rate_max']:.3e}"
+        )
+    for n, r in results["noise_off"].items():
+        lines.append(
+            f"{'  same, noise off N=' + str(n):24s}{r['rate_median']:16.3e}"
             f"{r['rate_min']:14.3e} .. {r['rate_max']:.3e}"
         )
     r = results["scalar"]

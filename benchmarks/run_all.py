@@ -56,13 +56,18 @@ def table(walker, touchdown, reproduce):
     for n, r in walker["vectorised"].items():
         goal = "≥ 3e7" if n == walker["ratio_n"] else ""
         rows.append(("walker-ticks/s per core, SagittalWalker", str(n), f"{r['rate_median']:.3g}", goal))
+    for n, r in walker["noise_off"].items():
+        rate = f"{r['rate_median']:.3g}"
+        rows.append(("walker-ticks/s per core, same with the noise off", str(n), rate, ""))
     scalar = walker["scalar"]["rate_median"]
     rows.append(("walker-ticks/s per core, scalar Python loop", "1", f"{scalar:.3g}", ""))
     ratio = f"{walker['ratio']:.1f}x"
     rows.append((f"ratio SagittalWalker (N={walker['ratio_n']}) / scalar loop", "", ratio, "≥ 100x"))
     for name, r in touchdown.items():
         latency = f"{r['touchdown']['median']:.1f}"
-        rows.append((f"touchdown observe + plan, {name} [µs]", "1", latency, "≤ 20"))
+        name, _, batch = name.partition(", N=")
+        goal = "" if batch else "≤ 20"
+        rows.append((f"touchdown observe + plan, {name} [µs]", batch or "1", latency, goal))
     rows.append(("`footplace reproduce`, whole process [s]", "", f"{reproduce['median']:.2f}", "< 2"))
     return ["| " + " | ".join(row) + " |" for row in rows]
 
