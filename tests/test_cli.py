@@ -72,3 +72,13 @@ def test_the_readme_example_runs(monkeypatch, capsys):
     out = capsys.readouterr().out
     velocity = float(out.split("velocity ")[1].split(" m/s")[0])
     assert abs(velocity - 0.5) < 2e-3
+
+
+def test_the_readme_control_loop_snippet_runs_and_reaches_the_target():
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("## A policy in a control loop", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
+    assert abs(float(namespace["v0"][0]) - 0.5) < 1e-3
+    assert float(namespace["policy"].alpha[0, 2]) < -0.05  # α3 absorbed the 1 cm bias

@@ -77,6 +77,7 @@ def propagate(com_rel_stance, velocity, duration, t_c):
     Returns:
         ``(com_rel_stance_f, velocity_f)`` [m], [m/s].
     """
+    com_rel_stance, velocity = np.asarray(com_rel_stance, dtype=float), np.asarray(velocity, dtype=float)
     tau = np.asarray(duration, dtype=float) / t_c
     ch, sh = np.cosh(tau), np.sinh(tau)
     return com_rel_stance * ch + velocity * t_c * sh, com_rel_stance * sh / t_c + velocity * ch
@@ -104,6 +105,10 @@ def relative_placement_for_velocity(velocity_initial, target_velocity, step_time
         p = p* − x_0 [m].
     """
     tau = np.asarray(step_time, dtype=float) / t_c
+    velocity_initial, target_velocity = (
+        np.asarray(velocity_initial, float),
+        np.asarray(target_velocity, float),
+    )
     return t_c * (velocity_initial / np.tanh(tau) - target_velocity / np.sinh(tau))
 
 
@@ -112,7 +117,9 @@ def placement_for_velocity(com_position, velocity_initial, target_velocity, step
 
     p* = x_0 + T_c ẋ_0 coth τ_s − T_c ẋ_d csch τ_s   [m], same frame as x_0.
     """
-    return com_position + relative_placement_for_velocity(velocity_initial, target_velocity, step_time, t_c)
+    return np.asarray(com_position, dtype=float) + relative_placement_for_velocity(
+        velocity_initial, target_velocity, step_time, t_c
+    )
 
 
 def nominal_alpha(com_height, step_time, gravity=GRAVITY):
@@ -151,6 +158,7 @@ def predicted_velocity_error(com_error, velocity_error, look_ahead, t_c):
     ê_ẋf = e_x0 sinh(τ_la) / T_c + e_ẋ0 cosh(τ_la),  τ_la = t_la / T_c   [m/s].
     """
     tau = np.asarray(look_ahead, dtype=float) / t_c
+    com_error, velocity_error = np.asarray(com_error, dtype=float), np.asarray(velocity_error, dtype=float)
     return com_error * np.sinh(tau) / t_c + velocity_error * np.cosh(tau)
 
 
