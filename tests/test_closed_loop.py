@@ -87,3 +87,12 @@ def test_metrics_of_the_ideal_lip_case():
     m = evaluate(log).row(0)
     assert m["placement_error"] < 1e-12
     assert m["fell"] is False
+
+
+def test_calibration_recovers_the_shipped_filter_time_constant():
+    from footplace.experiments import calibrate_lowpass
+
+    c = calibrate_lowpass(iterations=14)  # τ to ~1e-6 s
+    assert c.time_constant == pytest.approx(c.shipped, rel=0.01)
+    assert c.achieved == pytest.approx(c.target, rel=0.01)
+    assert c.shipped_error == pytest.approx(c.target, rel=0.10)

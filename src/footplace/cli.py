@@ -4,6 +4,7 @@
     footplace simulate --scenario NAME_OR_FILE.toml --method lip|online
                        [--set KEY=VALUE ...] [--json] [--plot FILE]
     footplace scenarios
+    footplace calibrate
     footplace benchmark [--scenarios GLOB] [--methods NAME,...] [--seeds N] [--out DIR]
                         [--workers N | --scheduler ADDRESS] [--set KEY=VALUE ...] [--no-progress]
 
@@ -72,6 +73,19 @@ def _simulate(args) -> int:
     return 0
 
 
+def _calibrate(args) -> int:
+    from footplace.experiments import calibrate_lowpass
+
+    c = calibrate_lowpass()
+    print(
+        f"low-pass time constant matching the LIP row of Case 2 ({c.target:.3g} m/s): "
+        f"tau = {c.time_constant * 1e3:.3f} ms gives {c.achieved:.4g} m/s; "
+        f"shipped tau = {c.shipped * 1e3:.2f} ms gives {c.shipped_error:.4g} m/s "
+        f"({c.shipped_error / c.target - 1:+.1%})"
+    )
+    return 0
+
+
 def _scenarios(args) -> int:
     from footplace.experiments import list_scenarios, load_scenario
 
@@ -130,6 +144,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a velocity plot (PNG)")
     p.set_defaults(run=_simulate)
+
+    p = sub.add_parser("calibrate", help="re-derive the sensor filter's time constant (Table I, Case 2, LIP)")
+    p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("scenarios", help="list the shipped scenarios")
     p.set_defaults(run=_scenarios)

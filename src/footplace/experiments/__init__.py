@@ -1,5 +1,6 @@
 """Experiments: scenarios from TOML, batched runs, metrics, Table I (layer 6)."""
 
+from footplace.experiments.calibrate import Calibration, calibrate_lowpass
 from footplace.experiments.metrics import Metrics, evaluate, settle_time
 from footplace.experiments.runner import Batch, build_batch, simulate, stream_seed
 from footplace.experiments.scenario import (
@@ -20,6 +21,7 @@ __all__ = [
     "METHODS",
     "PAPER",
     "Batch",
+    "Calibration",
     "CommandSpec",
     "DisturbanceSpec",
     "Metrics",
@@ -29,6 +31,7 @@ __all__ = [
     "TableOne",
     "WalkerSpec",
     "build_batch",
+    "calibrate_lowpass",
     "evaluate",
     "list_scenarios",
     "load_scenario",
