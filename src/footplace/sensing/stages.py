@@ -18,7 +18,7 @@ from footplace.errors import ConfigError
 __all__ = ["Stage", "WhiteNoise", "LowPass", "TransportDelay", "Bias"]
 
 
-def empty_aligned(shape):
+def empty_aligned(shape, dtype=float):
     """An uninitialised float array starting on a 64-byte (cache-line) boundary.
 
     Vectorised numpy loops run markedly faster when their output starts on a
@@ -29,13 +29,14 @@ def empty_aligned(shape):
     and the walker's per-tick buffers.
     """
     shape = tuple(int(d) for d in np.atleast_1d(shape))
+    dtype = np.dtype(dtype)
     if not shape:
-        return np.empty(())
-    per_line = 64 // 8  # float64 per cache line
+        return np.empty((), dtype)
+    per_line = 64 // dtype.itemsize  # elements per cache line
     width = -(-shape[-1] // per_line) * per_line if shape[-1] >= 1024 else shape[-1]
     rows = int(np.prod(shape[:-1], dtype=np.int64))
-    raw = np.empty(rows * width + per_line)
-    start = (-raw.ctypes.data % 64) // 8
+    raw = np.empty(rows * width + per_line, dtype)
+    start = (-raw.ctypes.data % 64) // dtype.itemsize
     return raw[start : start + rows * width].reshape(*shape[:-1], width)[..., : shape[-1]]
 
 
@@ -58,12 +59,21 @@ class Stage:
 class WhiteNoise(Stage):
     """Additive zero-mean Gaussian white noise, seeded per walker.
 
-    Each walker draws from its own ``numpy.random.Generator(PCG64(seed))``,
+    Each walker draws from its own ``numpy.random.Generator(SFC64(seed))``,
     so its noise does not depend on which other walkers share the batch.
+    SFC64 is one of numpy's own BitGenerators, of good statistical quality
+    (it passes PractRand and BigCrush) and markedly faster than the default
+    PCG64 at the normal draws that dominate this stage's cost.
+
     Samples are drawn ``block`` at a time per walker (a walker's stream is
     the same whatever the block size): sample k of channel c is entry
-    ``k · channels + c`` of the walker's ``standard_normal`` stream, times
-    σ of that channel and walker.
+    ``k · channels + c`` of the walker's float32 ``standard_normal`` stream,
+    z, and the stage adds σ · z to the float64 signal, in float64, with σ of
+    that channel and walker. Drawing z in float32 rounds it by ~6e-8
+    relative, which is statistically irrelevant; σ and the product are
+    float64. Large batches keep z in float32 between refill and use, which
+    halves the memory traffic of the sample buffer; small ones keep σ · z in
+    float64, which saves a numpy call per sample. Both give the same values.
 
     Args:
         std: standard deviation per channel and walker, broadcasting to
@@ -81,6 +91,9 @@ class WhiteNoise(Stage):
     that it happens in cache.
     """
 
+    _FLOAT32_BUFFER = 1024
+    """Walkers from which the buffer holds z in float32 and σ is applied per sample."""
+
     def __init__(self, std, seeds, block=512):
         # exact Python ints: a numpy array of mixed 64-bit seeds would round them
         self.seeds = [int(seeds)] if np.ndim(seeds) == 0 else [int(s) for s in seeds]
@@ -96,7 +109,8 @@ class WhiteNoise(Stage):
         seeds = [int(s) for s in self.seeds]
         if self._rngs is None or seeds != self._rng_seeds:
             self._rng_seeds = seeds
-            self._rngs = [np.random.default_rng(s) for s in seeds]
+            self._rngs = [np.random.Generator(np.random.SFC64(s)) for s in seeds]
+            self._normals = [rng.standard_normal for rng in self._rngs]
             self._initial_states = [rng.bit_generator.state for rng in self._rngs]
         elif self._drawn:
             for rng, state in zip(self._rngs, self._initial_states, strict=True):
@@ -108,29 +122,38 @@ class WhiteNoise(Stage):
     def _refill(self, channels):
         n = len(self._rngs)
         try:
-            std = np.broadcast_to(self.std, (channels, n))
+            self._std = np.broadcast_to(self.std, (channels, n))
         except ValueError:
             raise ConfigError(
                 "sensor.noise_std", self.std.tolist(), f"must broadcast to ({channels}, {n})"
             ) from None
         if self._buffer is None or self._buffer.shape != (self.block, channels, n):
-            self._buffer = empty_aligned((self.block, channels, n))  # σ · samples, (block, channels, n)
+            self._scaled = n < self._FLOAT32_BUFFER  # buffer: σ · z in float64, else z in float32
+            dtype = np.float64 if self._scaled else np.float32
+            self._buffer = empty_aligned((self.block, channels, n), dtype)  # (block, channels, n)
             self._out = empty_aligned((channels, n))
-            self._draws = np.empty((min(self._TILE, n), self.block, channels))  # one tile of walkers
-        draws, tile = self._draws, len(self._draws)
+            self._draws = np.empty((min(self._TILE, n), self.block, channels), np.float32)  # one tile
+        draws, tile, normals, f32 = self._draws, len(self._draws), self._normals, np.float32
         self._drawn = True
         for first in range(0, n, tile):
             walkers = slice(first, min(first + tile, n))
-            width = walkers.stop - first
-            for row, rng in zip(draws, self._rngs[walkers], strict=False):  # last tile: fewer
-                rng.standard_normal(out=row)  # this walker's next (block, channels) samples
-            np.multiply(draws[:width].transpose(1, 2, 0), std[:, walkers], out=self._buffer[:, :, walkers])
+            for row, normal in zip(draws, normals[walkers], strict=False):  # last tile: fewer
+                normal(out=row, dtype=f32)  # this walker's next (block, channels) samples
+            z = draws[: walkers.stop - first].transpose(1, 2, 0)
+            if self._scaled:
+                np.multiply(z, self._std[:, walkers], out=self._buffer[:, :, walkers])
+            else:
+                self._buffer[:, :, walkers] = z
         self._cursor = 0
 
     def process(self, signal):
         if self._cursor >= self.block:
             self._refill(signal.shape[0])
-        np.add(signal, self._buffer[self._cursor], out=self._out)
+        if self._scaled:
+            np.add(signal, self._buffer[self._cursor], out=self._out)
+        else:
+            np.multiply(self._buffer[self._cursor], self._std, out=self._out)  # σ · z, in float64
+            self._out += signal
         self._cursor += 1
         return self._out
 
