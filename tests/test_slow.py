@@ -35,4 +35,4 @@ def test_a_noisier_sensor_keeps_every_online_walker_up(case):
     scenario = load_scenario(case).with_overrides(["sensor.snr_db=40"])
     m = evaluate(simulate([scenario] * len(SEEDS), "online", seeds=SEEDS))
     assert not m.fell.any()
-    assert np.median(m.sse_true) < 2e-2  # measured: 8.6e-3 / 9.5e-3 / 8.8e-3
+    assert np.median(m.sse_true) < 2e-2  # measured: 8.5e-3 / 9.3e-3 / 8.7e-3
