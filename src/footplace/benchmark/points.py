@@ -35,14 +35,13 @@ import dataclasses
 import fnmatch
 import glob
 import math
-import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
-from footplace.experiments import Scenario, list_scenarios, load_scenario
+from footplace.experiments.scenario import Scenario, list_scenarios, load_scenario, read_toml
 
 __all__ = ["SWEEP_AXES", "ScenarioPoint", "SweepAxis", "load_points_file", "select_points"]
 
@@ -220,14 +219,7 @@ def load_points_file(path) -> list[ScenarioPoint]:
         ConfigError: a bad value.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"malformed TOML in {str(path)!r}: {exc}") from None
+    data = read_toml(path)
     if "sweep" in data:
         return _sweep_points(data, path)
     data.setdefault("name", path.stem)

@@ -47,6 +47,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "parse_override",
+    "read_toml",
 ]
 
 
@@ -288,14 +289,7 @@ class Scenario:
     def from_toml(cls, path) -> Scenario:
         """Load a scenario file; the name defaults to the file's stem."""
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"malformed TOML in {str(path)!r}: {exc}") from None
+        data = read_toml(path)
         data.setdefault("name", path.stem)
         return cls.from_dict(data, source=str(path))
 
@@ -332,6 +326,19 @@ def _all_keys(scenario: Scenario) -> list[str]:
     for section in _SECTIONS:
         keys += [f"{section}.{f.name}" for f in fields(getattr(scenario, section))]
     return keys
+
+
+def read_toml(path) -> dict:
+    """Parse a TOML file; an unreadable or malformed file raises :class:`ScenarioError`."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc.strerror}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"malformed TOML in {str(path)!r}: {exc}") from None
 
 
 def parse_override(text: str) -> tuple[str, Any]:
