@@ -82,3 +82,13 @@ def test_the_readme_control_loop_snippet_runs_and_reaches_the_target():
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
     assert abs(float(namespace["v0"][0]) - 0.5) < 1e-3
     assert float(namespace["policy"].alpha[0, 2]) < -0.05  # α3 absorbed the 1 cm bias
+
+
+def test_the_coefficient_fluctuation_example_shows_you_et_al_fluctuating(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "fluct.png"
+    monkeypatch.setattr(sys, "argv", ["coefficient_fluctuation.py", str(out)])
+    runpy.run_path(str(ROOT / "examples" / "coefficient_fluctuation.py"), run_name="__main__")
+    lines = {line.split(":")[0].strip(): line for line in capsys.readouterr().out.splitlines()}
+    spread = {m: [float(v) for v in lines[m].split(":")[-1].split(",")] for m in ("you", "online")}
+    assert min(spread["you"]) > 1e2 * max(spread["online"])  # measured: ~1e-3 against ~1e-8
+    assert out.stat().st_size > 1000
