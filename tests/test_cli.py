@@ -92,3 +92,15 @@ def test_the_coefficient_fluctuation_example_shows_you_et_al_fluctuating(tmp_pat
     spread = {m: [float(v) for v in lines[m].split(":")[-1].split(",")] for m in ("you", "online")}
     assert min(spread["you"]) > 1e2 * max(spread["online"])  # measured: ~1e-3 against ~1e-8
     assert out.stat().st_size > 1000
+
+
+def test_policy_options_can_be_set_and_are_checked_by_the_policy(capsys):
+    argv = ["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=12"]
+    assert main([*argv, "--set", "policy.online.k_fp=4"]) == 0
+    assert json.loads(capsys.readouterr().out)["steps"] == 12
+    assert main([*argv, "--set", "policy.online.k_zz=4"]) == 2
+    assert "k_zz" in capsys.readouterr().err
+    assert main([*argv, "--set", "policy.online.k_fp=0"]) == 2
+    assert "k_fp" in capsys.readouterr().err
+    assert main([*argv, "--set", "policy.k_fp=1"]) == 2
+    assert "policy.METHOD.OPTION" in capsys.readouterr().err

@@ -306,12 +306,17 @@ class Scenario:
         for text in assignments:
             key, value = parse_override(text)
             parts = key.split(".")
+            if parts[0] == "policy":  # policy.METHOD.OPTION: checked by the policy itself
+                if len(parts) != 3 or not all(parts):
+                    raise ConfigError("--set", text, "a policy option looks like policy.METHOD.OPTION=VALUE")
+                data["policy"].setdefault(parts[1], {})[parts[2]] = value
+                continue
             target = data
             for part in parts[:-1]:
                 if part not in target or not isinstance(target[part], dict):
                     raise UnknownNameError("key", key, _all_keys(self))
                 target = target[part]
-            if key not in _all_keys(self) and parts[0] != "policy":
+            if key not in _all_keys(self):
                 raise UnknownNameError("key", key, _all_keys(self))
             target[parts[-1]] = value
         return Scenario.from_dict(data, source="--set")
@@ -325,7 +330,7 @@ def _all_keys(scenario: Scenario) -> list[str]:
     keys = ["name", "description", "seed"]
     for section in _SECTIONS:
         keys += [f"{section}.{f.name}" for f in fields(getattr(scenario, section))]
-    return keys
+    return keys + ["policy.METHOD.OPTION"]
 
 
 def read_toml(path) -> dict:
