@@ -380,3 +380,16 @@ def test_integral_loop_follows_its_documented_recurrence():
     e = log.measured_velocity_final[:, 0] - 0.5
     np.testing.assert_allclose(e[3:] - e[2:-1] + k * e[1:-2], 0.0, atol=1e-13)
     assert abs(e[1]) > 0.05 and abs(e[-1]) < 1e-6  # a real error, removed (double pole 1/2)
+
+
+def test_you_with_velocity_map_learns_the_papers_alpha(rng):
+    """The ablation's velocity map is the paper's first stage: same records, same α."""
+    from footplace.control import OnlineEstimationPolicy, StepRecord, YouWithVelocityMapPolicy
+
+    ablation, paper = YouWithVelocityMapPolicy(n=3), OnlineEstimationPolicy(n=3)
+    for _ in range(5):
+        record = StepRecord(*(rng.normal(0.0, 0.1, 3) + offset for offset in (-0.1, 0.5, 0.5, 0.1)))
+        ablation.observe(record)
+        paper.observe(record)
+        np.testing.assert_allclose(ablation.alpha, paper.alpha, rtol=1e-12, atol=1e-15)
+    assert not np.allclose(ablation.alpha, ablation.alpha0)  # it did learn

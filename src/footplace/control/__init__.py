@@ -10,7 +10,7 @@ from footplace.control.raibert import RaibertPolicy
 from footplace.control.registry import POLICIES, make_policy
 from footplace.control.robust import OnlineRobustPolicy
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
-from footplace.control.you import YouRegressionPolicy
+from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
 
 __all__ = [
     "POLICIES",
@@ -24,6 +24,7 @@ __all__ = [
     "OnlineRlsPolicy",
     "RaibertPolicy",
     "YouRegressionPolicy",
+    "YouWithVelocityMapPolicy",
     "Policy",
     "StepRecord",
     "check_measurement",

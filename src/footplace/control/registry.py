@@ -13,7 +13,7 @@ from footplace.control.online import OnlineEstimationPolicy
 from footplace.control.raibert import RaibertPolicy
 from footplace.control.robust import OnlineRobustPolicy
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
-from footplace.control.you import YouRegressionPolicy
+from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
 from footplace.errors import UnknownNameError
 
 __all__ = ["POLICIES", "make_policy"]
@@ -23,6 +23,7 @@ POLICIES: dict[str, type[Policy]] = {
     OnlineEstimationPolicy.name: OnlineEstimationPolicy,
     RaibertPolicy.name: RaibertPolicy,
     YouRegressionPolicy.name: YouRegressionPolicy,
+    YouWithVelocityMapPolicy.name: YouWithVelocityMapPolicy,
     CapturePointPolicy.name: CapturePointPolicy,
     HlipPolicy.name: HlipPolicy,
     LipIntegralPolicy.name: LipIntegralPolicy,

@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import positive_int
+from footplace._validate import non_negative, positive, positive_int
 from footplace.control.base import Policy
-from footplace.estimation import WindowedTikhonov
+from footplace.errors import ConfigError
+from footplace.estimation import WindowedTikhonov, step_weights
 from footplace.models import GRAVITY, end_velocity
 
-__all__ = ["YouRegressionPolicy"]
+__all__ = ["YouRegressionPolicy", "YouWithVelocityMapPolicy"]
 
 
 class YouRegressionPolicy(Policy):
@@ -89,7 +90,72 @@ class YouRegressionPolicy(Policy):
         self._row[:, 1] = record.velocity_initial - record.velocity_final
         self.estimator.update_inplace(self._row, record.placement, valid)
 
+    def _predict_end_velocity(self, x0, v0):
+        """v = x̂̇_f^n, the LIP eq. (2) prediction from the measured state [m/s]."""
+        return end_velocity(x0, v0, self.step_time, self.t_c)
+
     def _plan(self, x0, v0, vd):
         c = self.estimator.theta
-        v_end = end_velocity(x0, v0, self.step_time, self.t_c)  # eq. (2)
+        v_end = self._predict_end_velocity(x0, v0)
         return c[:, 0] * v_end + c[:, 1] * (v_end - vd) + c[:, 2]
+
+
+class YouWithVelocityMapPolicy(YouRegressionPolicy):
+    """You et al.'s placement law fed by the paper's learned velocity map.
+
+    An ablation: it separates the paper's two contributions. The placement
+    law is :class:`YouRegressionPolicy`'s (unregularised least squares of
+    p = c1 v + c2 (v − ẋ_d) + c3), but v is predicted by the paper's first
+    stage, eqs. (13)-(16) and (18): x̂̇_f^n = [x̃_0^n, x̃̇_0^n, 1] α, with α
+    re-estimated every step over the last ``k_vel`` steps (P1 = G_P·diag(1..k),
+    Q1), the LIP α0 until that window is full. If this matches the paper's
+    method, its gain over You et al. comes from the velocity map, not from
+    the decoupled form of the placement map.
+
+    Args:
+        com_height, step_time, n, gravity, k: see :class:`YouRegressionPolicy`.
+        k_vel, gain_vel, reg_vel: the α stage, as in
+            :class:`~footplace.control.online.OnlineEstimationPolicy`
+            (paper: 2, 0.1, [0.1, 0.1, 0.001]).
+    """
+
+    name = "you_alpha"
+
+    def __init__(
+        self,
+        com_height=1.2,
+        step_time=0.5,
+        *,
+        n=1,
+        gravity=GRAVITY,
+        k=6,
+        k_vel=2,
+        gain_vel=0.1,
+        reg_vel=(0.1, 0.1, 0.001),
+    ):
+        super().__init__(com_height, step_time, n=n, gravity=gravity, k=k)
+        k_vel = positive_int("policy.k_vel", k_vel)
+        weights = step_weights(k_vel, float(positive("policy.gain_vel", gain_vel)))
+        reg = non_negative("policy.reg_vel", reg_vel)
+        if reg.shape != (3,):
+            raise ConfigError("policy.reg_vel", reg_vel, "needs 3 entries, one per coefficient")
+        self.velocity_map = WindowedTikhonov(self.alpha0, weights, reg)
+        self._alpha_row = np.ones((self.n, 3))  # scratch: constant column stays 1
+
+    def reset(self):
+        super().reset()
+        self.velocity_map.reset()
+
+    @property
+    def alpha(self):
+        return self.velocity_map.theta.copy()
+
+    def _observe(self, record, valid):
+        super()._observe(record, valid)
+        self._alpha_row[:, 0] = record.com_rel_stance  # −p̃^n, eq. (14)
+        self._alpha_row[:, 1] = record.velocity_initial
+        self.velocity_map.update_inplace(self._alpha_row, record.velocity_final, valid)
+
+    def _predict_end_velocity(self, x0, v0):
+        alpha = self.velocity_map.theta
+        return alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
