@@ -8,7 +8,7 @@ import numpy as np
 
 from footplace.errors import ConfigError
 
-__all__ = ["positive", "non_negative", "finite", "positive_int"]
+__all__ = ["coefficient_weights", "finite", "non_negative", "positive", "positive_int"]
 
 
 def _describe(value: object) -> object:
@@ -40,6 +40,14 @@ def non_negative(field: str, value: object) -> np.ndarray:
     arr = finite(field, value)
     if not np.all(arr >= 0):
         raise ConfigError(field, _describe(value), "must be >= 0")
+    return arr
+
+
+def coefficient_weights(field: str, value: object, size: int = 3) -> np.ndarray:
+    """A diagonal weight (e.g. Q of eq. (15)): ``size`` finite entries, each >= 0."""
+    arr = non_negative(field, value)
+    if arr.shape != (size,):
+        raise ConfigError(field, _describe(value), f"needs {size} entries, one per coefficient")
     return arr
 
 

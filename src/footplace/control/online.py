@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import non_negative, positive, positive_int
+from footplace._validate import coefficient_weights, positive, positive_int
 from footplace.control.base import Policy
-from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov, step_weights
 from footplace.models import GRAVITY
 
@@ -62,11 +61,9 @@ class OnlineEstimationPolicy(Policy):
         self.k_fp = positive_int("policy.k_fp", k_fp)
         positive("policy.gain_vel", gain_vel)
         positive("policy.gain_fp", gain_fp)
-        regs = {"policy.reg_vel": reg_vel, "policy.reg_fp": reg_fp}
-        for field, value in regs.items():
-            if non_negative(field, value).shape != (3,):
-                raise ConfigError(field, value, "needs 3 entries, one per coefficient")
-        reg = np.stack([non_negative(f, v) for f, v in regs.items()])  # (2, 3)
+        reg = np.stack(
+            [coefficient_weights("policy.reg_vel", reg_vel), coefficient_weights("policy.reg_fp", reg_fp)]
+        )  # (2, 3)
         k = max(self.k_vel, self.k_fp)
         weights = np.zeros((2, k))
         weights[_ALPHA, k - self.k_vel :] = step_weights(self.k_vel, gain_vel)

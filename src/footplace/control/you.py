@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import non_negative, positive, positive_int
+from footplace._validate import coefficient_weights, positive, positive_int
 from footplace.control.base import Policy
-from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov, step_weights
 from footplace.models import GRAVITY, end_velocity
 
@@ -136,9 +135,7 @@ class YouWithVelocityMapPolicy(YouRegressionPolicy):
         super().__init__(com_height, step_time, n=n, gravity=gravity, k=k)
         k_vel = positive_int("policy.k_vel", k_vel)
         weights = step_weights(k_vel, float(positive("policy.gain_vel", gain_vel)))
-        reg = non_negative("policy.reg_vel", reg_vel)
-        if reg.shape != (3,):
-            raise ConfigError("policy.reg_vel", reg_vel, "needs 3 entries, one per coefficient")
+        reg = coefficient_weights("policy.reg_vel", reg_vel)
         self.velocity_map = WindowedTikhonov(self.alpha0, weights, reg)
         self._alpha_row = np.ones((self.n, 3))  # scratch: constant column stays 1
 
