@@ -393,3 +393,11 @@ def test_you_with_velocity_map_learns_the_papers_alpha(rng):
         paper.observe(record)
         np.testing.assert_allclose(ablation.alpha, paper.alpha, rtol=1e-12, atol=1e-15)
     assert not np.allclose(ablation.alpha, ablation.alpha0)  # it did learn
+
+
+def test_raibert_documented_numbers_at_the_papers_settings():
+    """The values quoted in raibert.py's docstrings and the README."""
+    t_c = time_constant(1.2)
+    gain = raibert_deadbeat_gain(0.5, t_c)
+    assert gain == pytest.approx(0.142, abs=5e-4)
+    assert raibert_fixed_point(0.5, gain, 0.5, t_c) / 0.5 == pytest.approx(0.80, abs=5e-3)

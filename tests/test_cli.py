@@ -63,7 +63,12 @@ def test_reproduce_writes_the_seven_files(tmp_path, capsys):
     assert {"table.md", "table.csv", "table.json", *(f"fig{i}.png" for i in range(3, 8))} <= names
     rows = json.loads((tmp_path / "table.json").read_text())
     assert len(rows) == 8 and all(r["check"] == "ok" for r in rows)
-    assert "8.17e-02" in capsys.readouterr().out or "0.0817" in (tmp_path / "table.md").read_text()
+    printed = capsys.readouterr().out
+    assert (tmp_path / "table.md").read_text() in printed  # the table it prints is the one it writes
+    case2_lip = next(r for r in rows if (r["case"], r["method"]) == ("case2", "lip"))
+    assert case2_lip["paper_sse"] == 0.0817  # beside the paper's number
+    assert f"| case2 | lip | {case2_lip['sse_measured']:.3g} | 0.0817 |" in printed
+    assert all((tmp_path / f"fig{i}.png").stat().st_size > 10_000 for i in range(3, 8))
 
 
 def test_the_readme_example_runs(monkeypatch, capsys):

@@ -317,3 +317,13 @@ def test_noise_std_that_does_not_broadcast_is_a_config_error():
     with pytest.raises(ConfigError) as info:
         stage.process(np.zeros((2, 2)))
     assert info.value.field == "sensor.noise_std"
+
+
+def test_case2_noise_numbers_quoted_in_the_scenario_and_readme():
+    """Gait RMS 0.060 m / 0.430 m/s; 110 dB is σ = 1.9e-7 m and 1.4e-6 m/s."""
+    from footplace.models import gait_rms, time_constant
+    from footplace.sensing import noise_std_for_snr
+
+    rms = np.array(gait_rms(0.5, 0.5, time_constant(1.2)))
+    np.testing.assert_allclose(rms, [0.060, 0.430], atol=5e-4)
+    np.testing.assert_allclose(noise_std_for_snr(110.0, rms), [1.9e-7, 1.36e-6], rtol=0.01)
