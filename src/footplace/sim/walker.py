@@ -247,14 +247,14 @@ class SagittalWalker:
             beta_log[step] = policy.beta
             placement = policy.plan(mx0, mv0, targets[step + 1])
             bad = active & ~np.isfinite(placement)
-            if bad.any():  # a policy bug: freeze that walker, never propagate it
-                status[bad] = Status.NONFINITE_PLACEMENT
-            placement = np.where(status == Status.WALKING, placement, 0.0)
+            placement = np.where(active & ~bad, placement, 0.0)
             log["com_rel_stance"][step] = x
             log["velocity_initial"][step] = v
             log["measured_com_rel_stance"][step] = mx0
             log["measured_velocity_initial"][step] = mv0
-            self._freeze(status, a, cross, v)
+            if bad.any():  # a policy bug: freeze that walker, never propagate it
+                status[bad] = Status.NONFINITE_PLACEMENT
+                self._freeze(status, a, cross, v)
 
             for k in range(m):
                 dv = pushes.get(tick)
