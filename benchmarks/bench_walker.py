@@ -170,6 +170,27 @@ def scalar_matches_vectorised(steps=20):
     return float(np.max(np.abs(scalar - log.velocity_final[:, 0])))
 
 
+def noise_costs(samples=1_000_000, runs=5):
+    """ns per Gaussian draw: a walker's numpy generator (as WhiteNoise draws) and ``random.gauss``.
+
+    The floor of the vectorised walker is two of the first per walker-tick;
+    the scalar loop pays two of the second per tick.
+    """
+    generator = np.random.Generator(np.random.SFC64(0))
+    out = np.empty(samples, np.float32)
+    numpy_ns = min(_timed(lambda: generator.standard_normal(out=out, dtype=np.float32)) for _ in range(runs))
+    count = samples // 10
+    gauss = random.Random(0).gauss
+    python_ns = min(_timed(lambda: [gauss(0.0, 1.0) for _ in range(count)]) for _ in range(runs))
+    return {"numpy_sfc64_float32_ns": numpy_ns / samples * 1e9, "random_gauss_ns": python_ns / count * 1e9}
+
+
+def _timed(fn):
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
 def _rates(walker_ticks, seconds):
     return {
         "walker_ticks": walker_ticks,
@@ -186,6 +207,7 @@ def measure(quick=False):
     for n, steps, runs in QUICK_SIZES if quick else SIZES:
         results["vectorised"][n] = time_vectorised(n, steps, runs)
     results["scalar"] = time_scalar(*(QUICK_SCALAR if quick else SCALAR))
+    results["noise_costs"] = noise_costs(100_000 if quick else 1_000_000)
     largest = max(results["vectorised"])
     n, steps, runs = (QUICK_SIZES if quick else SIZES)[-1]
     results["noise_off"] = {n: time_vectorised(n, steps, runs, noise_std=(0.0, 0.0))}
@@ -214,6 +236,11 @@ def report(results):
         f"{'scalar Python loop':24s}{r['rate_median']:16.3e}{r['rate_min']:14.3e} .. {r['rate_max']:.3e}"
     )
     lines.append(f"ratio vectorised N={results['ratio_n']} / scalar: {results['ratio']:.1f}x")
+    costs = results["noise_costs"]
+    lines.append(
+        f"one Gaussian draw: {costs['numpy_sfc64_float32_ns']:.1f} ns (a walker's SFC64 generator), "
+        f"{costs['random_gauss_ns']:.0f} ns (random.gauss); two per walker-tick"
+    )
     lines.append(
         "scalar loop vs SagittalWalker, noise off, LIP policy: "
         f"max |Δẋ_f| = {results['check_max_abs_velocity_difference']:.1e} m/s"

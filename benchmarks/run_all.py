@@ -61,6 +61,13 @@ def table(walker, touchdown, reproduce):
         rows.append(("walker-ticks/s per core, same with the noise off", str(n), rate, ""))
     scalar = walker["scalar"]["rate_median"]
     rows.append(("walker-ticks/s per core, scalar Python loop", "1", f"{scalar:.3g}", ""))
+    costs = walker["noise_costs"]
+    rows.append(
+        ("one Gaussian draw, numpy SFC64 per walker [ns]", "", f"{costs['numpy_sfc64_float32_ns']:.1f}", "")
+    )
+    rows.append(
+        ("one Gaussian draw, random.gauss (scalar loop) [ns]", "", f"{costs['random_gauss_ns']:.0f}", "")
+    )
     ratio = f"{walker['ratio']:.1f}x"
     rows.append((f"ratio SagittalWalker (N={walker['ratio_n']}) / scalar loop", "", ratio, "≥ 100x"))
     for name, r in touchdown.items():
