@@ -302,3 +302,11 @@ def test_gait_rms_broadcasts():
 def test_public_names_are_exported():
     for name in models.__all__:
         assert hasattr(models, name), name
+
+
+def test_lowpass_gain_is_the_exact_sampled_first_order_response():
+    from footplace.models import lowpass_gain
+
+    np.testing.assert_allclose(
+        lowpass_gain([0.0, 0.01, 0.0062], 0.001), [1.0, 1 - np.exp(-0.1), 1 - np.exp(-1 / 6.2)]
+    )

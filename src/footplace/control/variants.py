@@ -21,7 +21,7 @@ from footplace._validate import non_negative, positive, positive_int
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov
-from footplace.models import GRAVITY
+from footplace.models import GRAVITY, lowpass_gain
 
 __all__ = ["OnlineRlsPolicy", "OnlineLagPolicy", "lowpass_lip_gain"]
 
@@ -150,9 +150,7 @@ def lowpass_lip_gain(filter_time_constant, sample_time, step_time, t_c):
         step_time: T [s].
         t_c: T_c [s].
     """
-    tau_f = np.asarray(filter_time_constant, dtype=float)
-    with np.errstate(divide="ignore"):
-        a = np.where(tau_f > 0, -np.expm1(-sample_time / np.where(tau_f > 0, tau_f, 1.0)), 1.0)
+    a = lowpass_gain(filter_time_constant, sample_time)
     decay = np.exp(np.asarray(sample_time, dtype=float) / t_c)  # e^{λ T_s}
     h_plus = a / (1 - (1 - a) / decay)
     h_minus = a / (1 - (1 - a) * decay)

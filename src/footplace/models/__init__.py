@@ -15,6 +15,7 @@ from footplace.models.lip import (
     time_constant,
     transition_matrix,
 )
+from footplace.models.lowpass import lowpass_gain
 
 __all__ = [
     "GRAVITY",
@@ -23,6 +24,7 @@ __all__ = [
     "nominal_beta",
     "periodic_gait",
     "gait_rms",
+    "lowpass_gain",
     "placement_error",
     "placement_for_velocity",
     "predicted_velocity_error",

@@ -14,6 +14,7 @@ import numpy as np
 
 from footplace._validate import finite, non_negative, positive, positive_int
 from footplace.errors import ConfigError
+from footplace.models import lowpass_gain
 
 __all__ = ["Stage", "WhiteNoise", "LowPass", "TransportDelay", "Bias"]
 
@@ -175,8 +176,7 @@ class LowPass(Stage):
     def __init__(self, time_constant, sample_time):
         tau = non_negative("sensor.lowpass_time_constant", time_constant)
         ts = float(positive("sensor.sample_time", sample_time))
-        with np.errstate(divide="ignore"):
-            self.gain = np.where(tau > 0, -np.expm1(-ts / np.where(tau > 0, tau, 1.0)), 1.0)
+        self.gain = lowpass_gain(tau, ts)
         self._y = None
 
     def reset(self, signal):
