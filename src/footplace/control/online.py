@@ -84,7 +84,15 @@ class OnlineEstimationPolicy(Policy):
     def beta(self):
         return self.estimator.theta[:, _BETA].copy()
 
-    def _observe(self, record, valid):
+    def regression_rows(self, record):
+        """Both stages' regression rows and targets for one record, eqs. (14) and (21).
+
+        α: [x̃_0, x̃̇_0, 1] → x̃̇_f;  β: [x̃̇_f^{n−1}, x̃̇_f^n, 1] → p̃^n.
+
+        Returns:
+            rows ``(n, 2, 3)`` and targets ``(n, 2)``, stage axis [α, β]; scratch
+            arrays that the next call overwrites.
+        """
         rows, targets = self._rows, self._targets
         rows[:, _ALPHA, 0] = record.com_rel_stance  # −p̃^n, eq. (14)
         rows[:, _ALPHA, 1] = record.velocity_initial
@@ -92,6 +100,10 @@ class OnlineEstimationPolicy(Policy):
         rows[:, _BETA, 0] = record.velocity_initial  # x̃̇_f^{n−1}, eq. (21)
         rows[:, _BETA, 1] = record.velocity_final
         targets[:, _BETA] = record.placement
+        return rows, targets
+
+    def _observe(self, record, valid):
+        rows, targets = self.regression_rows(record)
         mask = None if valid is None else valid[:, None]
         self.estimator.update_inplace(rows, targets, mask)
 

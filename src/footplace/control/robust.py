@@ -175,15 +175,9 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
 
     def innovations(self, record):
         """|r_α|, |r_β| of ``record`` under the current estimate, ``(n, 2)`` [m/s]."""
-        theta = self.estimator.theta
-        alpha, beta = theta[:, _ALPHA], theta[:, _BETA]  # (n, 3) each
-        r_alpha = record.velocity_final - (
-            alpha[:, 0] * record.com_rel_stance + alpha[:, 1] * record.velocity_initial + alpha[:, 2]
-        )
-        r_beta = record.placement - (
-            beta[:, 0] * record.velocity_initial + beta[:, 1] * record.velocity_final + beta[:, 2]
-        )
-        return np.abs(np.stack([r_alpha, r_beta], axis=-1)) / self._per_velocity
+        rows, targets = self.regression_rows(record)  # (n, 2, 3), (n, 2)
+        residual = targets - np.sum(rows * self.estimator.theta, axis=-1)  # [r_α, r_β]
+        return np.abs(residual) / self._per_velocity
 
     def gate(self):
         """Current gates γ_α, γ_β per walker, ``(n, 2)`` [m/s]; inf where not yet armed."""
