@@ -8,7 +8,7 @@ import numpy as np
 
 from footplace.errors import ConfigError
 
-__all__ = ["coefficient_weights", "finite", "non_negative", "positive", "positive_int"]
+__all__ = ["coefficient_weights", "finite", "non_negative", "positive", "positive_int", "whole_ratio"]
 
 
 def _describe(value: object) -> object:
@@ -49,6 +49,18 @@ def coefficient_weights(field: str, value: object, size: int = 3) -> np.ndarray:
     if arr.shape != (size,):
         raise ConfigError(field, _describe(value), f"needs {size} entries, one per coefficient")
     return arr
+
+
+def whole_ratio(numerator: float, denominator: float) -> int | None:
+    """``numerator / denominator`` if it is a whole number >= 1 (to 1e-9 relative), else None.
+
+    E.g. ticks per step (``step_time / dt``) or ticks per sensor sample.
+    """
+    ratio = numerator / denominator
+    count = round(ratio)
+    if count < 1 or abs(ratio - count) > 1e-9 * ratio:
+        return None
+    return int(count)
 
 
 def positive_int(field: str, value: object) -> int:

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from footplace._validate import finite, non_negative, positive, positive_int
+from footplace._validate import finite, non_negative, positive, positive_int, whole_ratio
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
 
 __all__ = [
@@ -87,8 +87,7 @@ class WalkerSpec:
         for name in ("target_velocity", "initial_velocity", "initial_com_rel_stance"):
             finite(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
         positive_int("walker.steps", self.steps)
-        ratio = self.step_time / self.dt
-        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        if whole_ratio(self.step_time, self.dt) is None:
             raise ConfigError("walker.dt", self.dt, f"must divide walker.step_time={self.step_time}")
 
 
@@ -251,8 +250,7 @@ class Scenario:
             raise ConfigError("seed", self.seed, "must be an integer >= 0")
         if not isinstance(self.policy, dict) or not all(isinstance(v, dict) for v in self.policy.values()):
             raise ConfigError("policy", self.policy, "must be a table of per-method tables")
-        ratio = self.sensor.sample_time / self.walker.dt
-        if self.sensor.sample_time and (round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio):
+        if self.sensor.sample_time and whole_ratio(self.sensor.sample_time, self.walker.dt) is None:
             raise ConfigError(
                 "sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt"
             )

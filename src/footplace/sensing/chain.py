@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import finite, non_negative, positive
+from footplace._validate import finite, non_negative, positive, whole_ratio
 from footplace.errors import ConfigError
 from footplace.sensing.stages import Bias, LowPass, Stage, TransportDelay, WhiteNoise
 
@@ -47,11 +47,10 @@ class SensorChain:
         self.stages = [s for s in stages if type(s) is not Stage]
         self.dt = float(positive("walker.dt", dt))
         sample_time = self.dt if sample_time is None else float(positive("sensor.sample_time", sample_time))
-        ratio = sample_time / self.dt
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        self.ticks_per_sample = whole_ratio(sample_time, self.dt)
+        if self.ticks_per_sample is None:
             raise ConfigError("sensor.sample_time", sample_time, f"must be a whole multiple of dt={self.dt}")
         self.sample_time = sample_time
-        self.ticks_per_sample = int(round(ratio))
         self.output = None
 
     @classmethod

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace._validate import finite, positive, positive_int
+from footplace._validate import finite, positive, positive_int, whole_ratio
 from footplace.control import Policy, StepRecord
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY, propagate, relative_placement_for_velocity, time_constant
@@ -142,10 +142,9 @@ class SagittalWalker:
         self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
         self.step_time = float(positive("walker.step_time", step_time))
         self.dt = float(positive("walker.dt", dt))
-        ratio = self.step_time / self.dt
-        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        self.ticks_per_step = whole_ratio(self.step_time, self.dt)
+        if self.ticks_per_step is None:
             raise ConfigError("walker.dt", dt, f"must divide walker.step_time={step_time}")
-        self.ticks_per_step = int(round(ratio))
         self.reach = float(positive("walker.reach", reach))
         self.initial_com_rel_stance = np.broadcast_to(
             finite("walker.initial_com_rel_stance", initial_com_rel_stance), (self.n,)
