@@ -85,8 +85,14 @@ def test_the_readme_control_loop_snippet_runs_and_reaches_the_target():
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
-    assert abs(float(namespace["v0"][0]) - 0.5) < 1e-3
+    assert float(namespace["v0"][0]) == pytest.approx(0.4996, abs=1e-4)  # the README's number
     assert float(namespace["policy"].alpha[0, 2]) < -0.05  # α3 absorbed the 1 cm bias
+    # the README's comparison: the fixed LIP model in the same loop ends at 0.38 m/s
+    lip_code = "from footplace.control import LipPolicy\n" + code.replace(
+        "OnlineEstimationPolicy(", "LipPolicy("
+    )
+    exec(compile(lip_code, "README.md", "exec"), namespace)  # noqa: S102
+    assert float(namespace["v0"][0]) == pytest.approx(0.38, abs=0.005)
 
 
 def test_the_coefficient_fluctuation_example_shows_you_et_al_fluctuating(tmp_path, monkeypatch, capsys):

@@ -164,9 +164,10 @@ class LowPass(Stage):
 
     y_k = y_{k−1} + a (u_k − y_{k−1}),  a = 1 − exp(−T_s / τ),
 
-    the exact sampled response of τ ẏ = u − y to a held input. Its lag at
-    low frequency is τ: a ramp of slope r comes out r·τ late. τ = 0 passes
-    the signal through.
+    the exact sampled response of τ ẏ = u − y to a held input
+    (:func:`footplace.models.lowpass_gain`). Its lag at low frequency is
+    ≈ τ: a ramp of slope r comes out r·T_s/(e^{T_s/τ} − 1) ≈ r(τ − T_s/2)
+    late. τ = 0 passes the signal through.
 
     Args:
         time_constant: τ [s], scalar or per walker ``(n,)``.
