@@ -47,7 +47,7 @@ BATCH = 1000  # a batch size where the per-call overhead is amortised
 def case2_records(steps=40):
     """(StepRecord, x̃_0, x̃̇_0, ẋ_d) of every touchdown of a Case 2 walk, N = 1."""
     walker, policy = make_case2(1, LipPolicy)
-    log = walker.run(policy, steps, TARGET_VELOCITY)
+    log = walker.run(policy, steps, TARGET_VELOCITY).axis(0)  # the sagittal view, (steps, n)
     rows = []
     for s in range(1, steps - 1):  # the record of step s − 1, then the plan during step s
         record = StepRecord(
@@ -63,11 +63,11 @@ def case2_records(steps=40):
 
 def time_touchdown(policy_class, number=NUMBER, repeat=REPEAT, n=1):
     """Median, min and max of one observe + plan [µs] for a batch of ``n``, and of each alone."""
-    policy = policy_class(COM_HEIGHT, STEP_TIME, n=n)
+    policy = policy_class(com_height=COM_HEIGHT, step_time=STEP_TIME, n=n)
     rows = case2_records()
-    if n > 1:  # the same walk for every walker of the batch
+    if n > 1:  # the same walk for every walker of the batch (the four measured fields; no target needed)
         rows = [
-            (StepRecord(*(np.repeat(f, n) for f in astuple(rec))), *(np.repeat(a, n) for a in rest))
+            (StepRecord(*(np.repeat(f, n) for f in astuple(rec)[:4])), *(np.repeat(a, n) for a in rest))
             for rec, *rest in rows
         ]
     for record, *_ in rows:  # fill every window

@@ -70,7 +70,7 @@ def make_case2(n, policy_class=OnlineEstimationPolicy, noise_std=None):
         n, DT, seeds=range(n), noise_std=noise_std, lowpass_time_constant=LOWPASS_TIME_CONSTANT
     )
     walker = SagittalWalker(COM_HEIGHT, STEP_TIME, DT, n=n, sensor=sensor)
-    return walker, policy_class(COM_HEIGHT, STEP_TIME, n=n)
+    return walker, policy_class(com_height=COM_HEIGHT, step_time=STEP_TIME, n=n)
 
 
 def time_vectorised(n, steps, runs, policy_class=OnlineEstimationPolicy, noise_std=None):
@@ -165,7 +165,7 @@ def scalar_matches_vectorised(steps=20):
     without noise both are deterministic and must agree to rounding.
     """
     walker, policy = make_case2(1, LipPolicy, noise_std=(0.0, 0.0))
-    log = walker.run(policy, steps, TARGET_VELOCITY)
+    log = walker.run(policy, steps, TARGET_VELOCITY).axis(0)  # the sagittal view, (steps, n)
     scalar = np.array(scalar_walk(0, steps))
     return float(np.max(np.abs(scalar - log.velocity_final[:, 0])))
 

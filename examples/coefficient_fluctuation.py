@@ -22,7 +22,7 @@ scenario = load_scenario("case2")
 seeds = np.arange(20)
 fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
 for method, color in (("you", "tab:orange"), ("online", "tab:blue")):
-    log = simulate([scenario] * len(seeds), method, seeds=seeds)
+    log = simulate([scenario] * len(seeds), method, seeds=seeds).axis(0)  # sagittal: beta (steps, n, 3)
     half = log.beta.shape[0] // 2
     spread = log.beta[half:].std(axis=0).mean(axis=0)  # per coefficient, mean over seeds
     values = ", ".join(f"{s:.2e}" for s in spread)

@@ -23,4 +23,4 @@ for _step in range(30):
     p = policy.plan(x_meas, v_meas, TARGET)  # 2. next foothold, relative to the COM [m]
     _, v0 = propagate(x0, v0, T, time_constant(Z))  # the robot walks the step...
     x0 = -p  # ...and puts its foot down p ahead of its COM
-print(f"end-of-step velocity {v0[0]:.4f} m/s (target {TARGET}), alpha {policy.alpha[0].round(3)}")
+print(f"end-of-step velocity {v0[0]:.4f} m/s (target {TARGET}), alpha {policy.alpha[0, 0].round(3)}")

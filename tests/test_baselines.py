@@ -68,7 +68,7 @@ def walk(policy, heights, initial_state, targets, steps, step_time):
         initial_com_rel_stance=initial_state[0],
         initial_velocity=initial_state[1],
     )
-    return walker.run(policy, steps, targets)
+    return walker.run(policy, steps, targets).axis(0)  # the sagittal view, (steps, n)
 
 
 # -- tier 2: fixed points -------------------------------------------------------------------
@@ -120,7 +120,7 @@ def test_raibert_stays_at_and_converges_to_its_own_fixed_point(step_time, pole):
     t_c = time_constant(heights)
     s = np.sinh(step_time / t_c) / t_c
     gain = raibert_deadbeat_gain(step_time, t_c) - pole / s
-    policy = RaibertPolicy(heights, step_time, n=heights.size, gain=gain)
+    policy = RaibertPolicy(com_height=heights, step_time=step_time, n=heights.size, gain=gain)
     v_star = raibert_fixed_point(vd, policy.gain, step_time, t_c)
     np.testing.assert_allclose(
         v_star, raibert_fixed_point_numeric(vd, policy.gain, step_time, t_c), atol=1e-12
@@ -140,7 +140,7 @@ def test_raibert_stays_at_and_converges_to_its_own_fixed_point(step_time, pole):
 
 def test_raibert_deadbeat_gain_settles_in_one_step():
     heights, vd = grid()
-    policy = RaibertPolicy(heights, 0.5, n=heights.size)
+    policy = RaibertPolicy(com_height=heights, step_time=0.5, n=heights.size)
     v_star = raibert_fixed_point(vd, policy.gain, 0.5, time_constant(heights))
     log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 3, 0.5)
     # the first step's end is set by the initial state; the placement made during it fixes the next
@@ -155,7 +155,7 @@ def test_raibert_placement_is_the_heuristic_on_the_predicted_velocity(rng):
     x0, v0, vd = rng.uniform(-0.2, 0.0, 5), rng.uniform(0.2, 0.8, 5), rng.uniform(0.2, 0.8, 5)
     v = end_velocity(x0, v0, 0.5, time_constant(1.2))
     np.testing.assert_allclose(policy.plan(x0, v0, vd), v * 0.25 + 0.1 * (v - vd), rtol=1e-13)
-    beta = policy.beta
+    beta = policy.beta[:, 0]  # (n, 3): the sagittal axis of (n, d, 3)
     np.testing.assert_allclose(policy.plan(x0, v0, vd), beta[:, 0] * v + beta[:, 1] * vd, rtol=1e-13)
 
 
@@ -171,7 +171,8 @@ def test_hlip_deadbeat_gain_makes_the_step_map_nilpotent():
 
 def test_hlip_without_double_support_is_the_lip_placement(rng):
     heights = rng.uniform(0.6, 1.8, 8)
-    hlip, lip = HlipPolicy(heights, 0.45, n=8), LipPolicy(heights, 0.45, n=8)
+    hlip = HlipPolicy(com_height=heights, step_time=0.45, n=8)
+    lip = LipPolicy(com_height=heights, step_time=0.45, n=8)
     args = rng.uniform(-0.2, 0.0, 8), rng.uniform(0.2, 0.8, 8), rng.uniform(-0.5, 1.0, 8)
     np.testing.assert_allclose(hlip.plan(*args), lip.plan(*args), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(hlip.beta, lip.beta, rtol=1e-12, atol=1e-15)
@@ -179,7 +180,7 @@ def test_hlip_without_double_support_is_the_lip_placement(rng):
 
 def test_hlip_with_double_support_is_deadbeat_on_its_own_model(rng):
     """Propagate the policy's own H-LIP model (DSP, then SSP): ẋ_d is reached in one step."""
-    policy = HlipPolicy(1.2, 0.6, n=6, double_support_time=0.1)
+    policy = HlipPolicy(com_height=1.2, step_time=0.6, n=6, double_support_time=0.1)
     t_c, t_s, t_d = policy.t_c, 0.5, 0.1
     x0, v0, vd = rng.uniform(-0.2, 0.0, 6), rng.uniform(0.2, 0.8, 6), rng.uniform(0.2, 0.8, 6)
     for _ in range(2):  # two steps: the velocity settles in one, the whole state in two
@@ -194,7 +195,7 @@ def test_hlip_with_double_support_is_deadbeat_on_its_own_model(rng):
 
 def test_capture_point_contracts_by_exp_minus_tau_per_step():
     heights, vd = grid()
-    policy = CapturePointPolicy(heights, 0.5, n=heights.size)
+    policy = CapturePointPolicy(com_height=heights, step_time=0.5, n=heights.size)
     log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 6, 0.5)
     error = log.velocity_final - vd
     ratio = np.exp(-0.5 / time_constant(heights))
@@ -211,9 +212,9 @@ def test_you_fit_is_ordinary_least_squares_on_a_well_conditioned_window(rng):
         rows.append([v0, v0 - vf, 1.0])
         targets.append(p)
     expected = np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)[0]
-    np.testing.assert_allclose(policy.coefficients[0], expected, rtol=1e-8, atol=1e-10)
-    c = policy.coefficients[0]
-    np.testing.assert_allclose(policy.beta[0], [c[0] + c[1], -c[1], c[2]])
+    np.testing.assert_allclose(policy.coefficients[0, 0], expected, rtol=1e-8, atol=1e-10)
+    c = policy.coefficients[0, 0]  # walker 0, sagittal axis
+    np.testing.assert_allclose(policy.beta[0, 0], [c[0] + c[1], -c[1], c[2]])
 
 
 def test_you_uses_the_lip_law_until_its_window_is_full(rng):
@@ -236,13 +237,14 @@ def test_lowpass_lip_gain_limits():
 
 def test_integral_correction_is_clamped_and_cancels_a_constant_error():
     policy = LipIntegralPolicy(n=1, integral_gain=0.25, integral_limit=0.2)
-    record = StepRecord(-0.1, 0.5, 1.5, 0.1)  # every step ends 1 m/s above its target
+    record = StepRecord(-0.1, 0.5, 1.5, 0.1, target_velocity=0.5)  # every step ends 1 m/s above its target
     for _ in range(30):
         policy.observe(record)
         policy.plan(-0.1, 0.5, 0.5)
         assert abs(policy.correction[0]) <= 0.2 + 1e-15
     assert policy.correction[0] == pytest.approx(-0.2)  # saturated, not wound up beyond
-    policy.observe(StepRecord(-0.1, 0.5, 0.5 - 0.8, 0.1))  # one error the other way unwinds at once
+    # one error the other way unwinds at once
+    policy.observe(StepRecord(-0.1, 0.5, 0.5 - 0.8, 0.1, target_velocity=0.5))
     assert policy.correction[0] == pytest.approx(0.0, abs=1e-12)
 
 
@@ -253,7 +255,8 @@ def warmed_up(cls, rng):
     policy = cls(n=3)
     for _ in range(8):
         x0 = rng.uniform(-0.2, -0.05, 3)
-        policy.observe(StepRecord(x0, rng.uniform(0.3, 0.6, 3), rng.uniform(0.3, 0.6, 3), -x0))
+        velocities = rng.uniform(0.3, 0.6, 3), rng.uniform(0.3, 0.6, 3)
+        policy.observe(StepRecord(x0, *velocities, -x0, target_velocity=np.full(3, 0.5)))
         policy.plan(x0, rng.uniform(0.3, 0.6, 3), 0.5)
     return policy
 
@@ -273,7 +276,7 @@ def test_non_finite_measurements_raise_and_leave_the_state_unchanged(cls, rng):
             values = dict(good)
             values[field] = np.array([0.1, bad, 0.1])
             with pytest.raises(MeasurementError, match=field):
-                policy.observe(StepRecord(**values))
+                policy.observe(StepRecord(**values, target_velocity=np.full(3, 0.5)))
             assert pickle.dumps(policy) == before
     for i, name in enumerate(("com_rel_stance", "velocity", "target_velocity")):
         args = [np.full(3, -0.1), np.full(3, 0.5), np.full(3, 0.5)]
@@ -283,30 +286,65 @@ def test_non_finite_measurements_raise_and_leave_the_state_unchanged(cls, rng):
         assert pickle.dumps(policy) == before
 
 
+def test_integral_planning_keeps_no_state(rng):
+    """The target of each step comes with its record: plan() may be repeated or rejected freely."""
+    policy = warmed_up(LipIntegralPolicy, rng)
+    before = pickle.dumps(policy)
+    x0, v0 = np.full(3, -0.1), np.full(3, 0.5)
+    first = policy.plan(x0, v0, 0.5)
+    for vd in (0.5, -0.3, 1.2, 0.5):  # re-planning mid-step, with other targets
+        policy.plan(x0, v0, vd)
+        assert pickle.dumps(policy) == before
+    np.testing.assert_array_equal(policy.plan(x0, v0, 0.5), first)
+
+
+def test_integral_needs_the_target_of_every_record(rng):
+    policy = warmed_up(LipIntegralPolicy, rng)
+    before = pickle.dumps(policy)
+    with pytest.raises(MeasurementError) as info:
+        policy.observe(StepRecord(np.full(3, -0.1), np.full(3, 0.5), np.full(3, 0.5), np.full(3, 0.1)))
+    assert info.value.field == "record.target_velocity"
+    assert pickle.dumps(policy) == before
+
+
+def test_lag_correction_uses_only_the_filter_the_robot_knows():
+    """τ_f comes from RobotKnowledge (default 0: no known filter); no scenario value as a default."""
+    assert OnlineLagPolicy.corrects_filter_lag and not OnlineRlsPolicy.corrects_filter_lag
+    default = OnlineLagPolicy()
+    np.testing.assert_array_equal(default.filter_time_constant, [0.0])
+    np.testing.assert_array_equal(default.target_gain, [1.0])
+    known = OnlineLagPolicy(filter_time_constant=0.0062, filter_sample_time=0.001)
+    np.testing.assert_array_equal(known.filter_time_constant, [0.0062])
+    np.testing.assert_allclose(known.target_gain, lowpass_lip_gain(0.0062, 0.001, 0.5, time_constant(1.2)))
+    assert known.target_gain[0] < 1.0
+    ignored = OnlineRlsPolicy(filter_time_constant=0.0062)  # knows the filter, does not correct for it
+    np.testing.assert_array_equal(ignored.target_gain, [1.0])
+
+
 BAD_CONFIGS = [
-    (RaibertPolicy, {"gain": np.nan}, "policy.gain"),
-    (RaibertPolicy, {"gain": 1.0}, "policy.gain"),  # unstable step map
-    (RaibertPolicy, {"gain": [0.1, 0.1]}, "policy.gain"),  # wrong shape for n=3
-    (YouRegressionPolicy, {"k": 0}, "policy.k"),
-    (YouRegressionPolicy, {"k": 2.5}, "policy.k"),
+    (RaibertPolicy, {"gain": np.nan}, "policy.raibert.gain"),
+    (RaibertPolicy, {"gain": 1.0}, "policy.raibert.gain"),  # unstable step map
+    (RaibertPolicy, {"gain": [0.1, 0.1]}, "policy.raibert.gain"),  # wrong shape for n=3
+    (YouRegressionPolicy, {"k": 0}, "policy.you.k"),
+    (YouRegressionPolicy, {"k": 2.5}, "policy.you.k"),
     (CapturePointPolicy, {"com_height": -1.0}, "model.com_height"),
-    (CapturePointPolicy, {"step_time": 0.0}, "walker.step_time"),
-    (HlipPolicy, {"double_support_time": -0.1}, "policy.double_support_time"),
-    (HlipPolicy, {"double_support_time": 0.5}, "policy.double_support_time"),  # = step time
-    (HlipPolicy, {"gain": [1.0, 5.0]}, "policy.gain"),  # unstable
-    (HlipPolicy, {"gain": [1.0]}, "policy.gain"),
-    (LipIntegralPolicy, {"integral_gain": 0.0}, "policy.integral_gain"),
-    (LipIntegralPolicy, {"integral_gain": 1.0}, "policy.integral_gain"),
-    (LipIntegralPolicy, {"integral_limit": -0.1}, "policy.integral_limit"),
-    (OnlineRlsPolicy, {"forgetting": 0.0}, "policy.forgetting"),
-    (OnlineRlsPolicy, {"forgetting": 1.5}, "policy.forgetting"),
-    (OnlineRlsPolicy, {"window": 0}, "policy.window"),
-    (OnlineRlsPolicy, {"gain": -1.0}, "policy.gain"),
-    (OnlineRlsPolicy, {"reg_fp": (0.1, -0.1, 0.001)}, "policy.reg_fp"),
-    (OnlineLagPolicy, {"filter_time_constant": -0.001}, "policy.filter_time_constant"),
-    (OnlineLagPolicy, {"filter_time_constant": [0.1, 0.2]}, "policy.filter_time_constant"),
-    (OnlineLagPolicy, {"filter_sample_time": 0.0}, "policy.filter_sample_time"),
-    (OnlineLagPolicy, {"forgetting": np.inf}, "policy.forgetting"),
+    (CapturePointPolicy, {"step_time": 0.0}, "model.step_time"),
+    (HlipPolicy, {"double_support_time": -0.1}, "policy.hlip.double_support_time"),
+    (HlipPolicy, {"double_support_time": 0.5}, "policy.hlip.double_support_time"),  # = step time
+    (HlipPolicy, {"gain": [1.0, 5.0]}, "policy.hlip.gain"),  # unstable
+    (HlipPolicy, {"gain": [1.0]}, "policy.hlip.gain"),
+    (LipIntegralPolicy, {"integral_gain": 0.0}, "policy.lip_integral.integral_gain"),
+    (LipIntegralPolicy, {"integral_gain": 1.0}, "policy.lip_integral.integral_gain"),
+    (LipIntegralPolicy, {"integral_limit": -0.1}, "policy.lip_integral.integral_limit"),
+    (OnlineRlsPolicy, {"forgetting": 0.0}, "policy.online_rls.forgetting"),
+    (OnlineRlsPolicy, {"forgetting": 1.5}, "policy.online_rls.forgetting"),
+    (OnlineRlsPolicy, {"window": 0}, "policy.online_rls.window"),
+    (OnlineRlsPolicy, {"gain": -1.0}, "policy.online_rls.gain"),
+    (OnlineRlsPolicy, {"reg_fp": (0.1, -0.1, 0.001)}, "policy.online_rls.reg_fp"),
+    (OnlineLagPolicy, {"filter_time_constant": -0.001}, "model.filter_time_constant"),
+    (OnlineLagPolicy, {"filter_time_constant": [0.1, 0.2]}, "model.filter_time_constant"),
+    (OnlineLagPolicy, {"filter_sample_time": 0.0}, "model.filter_sample_time"),
+    (OnlineLagPolicy, {"forgetting": np.inf}, "policy.online_lag.forgetting"),
 ]
 
 
@@ -320,9 +358,10 @@ def test_invalid_configuration_names_the_field(cls, options, field):
 def rank_deficient_records(n):
     """Windows a steady gait or a standing robot produce: identical (or all-zero) rows."""
     x0, v = periodic_gait(0.5, 0.5, time_constant(1.2))
-    steady = StepRecord(np.full(n, x0), np.full(n, v), np.full(n, v), np.full(n, -x0))
-    zero = StepRecord(*np.zeros((4, n)))
-    tiny = StepRecord(*(np.full((4, n), 1e-150) * [[-1], [1], [1], [1]]))
+    target = np.full(n, 0.5)  # what each step was planned for (the plans below ask for 0.5)
+    steady = StepRecord(np.full(n, x0), np.full(n, v), np.full(n, v), np.full(n, -x0), target)
+    zero = StepRecord(*np.zeros((4, n)), target)
+    tiny = StepRecord(*(np.full((4, n), 1e-150) * [[-1], [1], [1], [1]]), target)
     return {
         "steady": [steady] * 50,
         "standing": [zero] * 50,
@@ -333,6 +372,7 @@ def rank_deficient_records(n):
                 steady.velocity_initial,
                 steady.velocity_final + 1e-13 * i,
                 steady.placement,
+                target,
             )
             for i in range(50)
         ],
@@ -377,7 +417,7 @@ def test_integral_loop_follows_its_documented_recurrence():
     log = SagittalWalker(dt=0.01, sensor=sensor, initial_velocity=0.4).run(
         LipIntegralPolicy(integral_gain=k), 30, 0.5
     )
-    e = log.measured_velocity_final[:, 0] - 0.5
+    e = log.axis(0).measured_velocity_final[:, 0] - 0.5
     np.testing.assert_allclose(e[3:] - e[2:-1] + k * e[1:-2], 0.0, atol=1e-13)
     assert abs(e[1]) > 0.05 and abs(e[-1]) < 1e-6  # a real error, removed (double pole 1/2)
 

@@ -48,6 +48,7 @@ def test_online_measured_error_20x_below_lip_and_no_worse_than_paper(table, case
 @pytest.mark.parametrize("case", ["case2", "case3", "case4"])
 def test_online_alpha3_beta3_same_sign_and_order_as_paper(table, case):
     _, log, i = _cell(table, case, "online")
+    log = log.axis(0)  # the sagittal axis: alpha, beta (steps, n, 3)
     for key, ours in (("alpha", log.alpha[-1, i, 2]), ("beta", log.beta[-1, i, 2])):
         theirs = PAPER[case]["online"][key][2]
         assert math.copysign(1, ours) == math.copysign(1, theirs)
@@ -76,9 +77,9 @@ def test_batch_equals_single_walker_runs():
 
 def test_noise_reaches_the_policy_and_depends_on_the_seed():
     scenario = load_scenario("case2").with_overrides(["sensor.snr_db=40", "sensor.lowpass_time_constant=0"])
-    a, b = simulate([scenario, scenario], "lip", seeds=[1, 2]).measured_velocity_final.T
+    a, b = simulate([scenario, scenario], "lip", seeds=[1, 2]).axis(0).measured_velocity_final.T
     assert not np.array_equal(a, b)
-    c = simulate(scenario, "lip", seeds=[1]).measured_velocity_final[:, 0]
+    c = simulate(scenario, "lip", seeds=[1]).axis(0).measured_velocity_final[:, 0]
     np.testing.assert_array_equal(a, c)
 
 

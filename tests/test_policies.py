@@ -13,6 +13,7 @@ from footplace.control import (
     OnlineEstimationPolicy,
     Policy,
     StepRecord,
+    Touchdown,
     check_measurement,
     make_policy,
 )
@@ -78,7 +79,7 @@ def test_lip_policy_is_deadbeat_with_exact_model(x0, v0, target, com_height, ste
     policy = LipPolicy(com_height=com_height, step_time=step_time)
     t_c = time_constant(com_height)
     p = policy.plan(x0, v0, target)  # placement at the end of the current step
-    assert p.shape == (1,)
+    assert p.shape == (1,)  # scalar inputs: a scalar robot, (1,)
     _, v_touchdown = propagate(x0, v0, step_time, t_c)  # the current step
     _, v_end = propagate(-p, v_touchdown, step_time, t_c)  # the step the new foot supports
     assert v_end[0] == pytest.approx(target, abs=1e-12)
@@ -87,8 +88,8 @@ def test_lip_policy_is_deadbeat_with_exact_model(x0, v0, target, com_height, ste
 def test_lip_policy_batch_with_per_walker_heights(rng):
     heights = np.array([1.0, 1.2, 1.32, 1.5])
     policy = LipPolicy(com_height=heights, n=4)
-    np.testing.assert_array_equal(policy.alpha, nominal_alpha(heights, STEP_TIME))
-    np.testing.assert_array_equal(policy.beta, nominal_beta(heights, STEP_TIME))
+    np.testing.assert_array_equal(policy.alpha, nominal_alpha(heights, STEP_TIME)[:, None])  # (n, 1, 3)
+    np.testing.assert_array_equal(policy.beta, nominal_beta(heights, STEP_TIME)[:, None])
     x0, v0, vd = rng.uniform(-0.2, 0.2, 4), rng.uniform(0, 1, 4), rng.uniform(0, 1, 4)
     p = policy.plan(x0, v0, vd)
     for i in range(4):
@@ -122,8 +123,8 @@ def test_online_defaults_are_the_papers():
     np.testing.assert_allclose(weights[1], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6], rtol=1e-15)  # P2
     np.testing.assert_allclose(est.reg, [[0.1, 0.1, 0.001], [0.1, 0.1, 0.001]], rtol=1e-15)  # Q1, Q2
     np.testing.assert_array_equal(np.broadcast_to(est.min_rows, (1, 2)), [[2, 6]])
-    np.testing.assert_allclose(policy.alpha, [nominal_alpha(1.2, 0.5)], rtol=1e-15)
-    np.testing.assert_allclose(policy.beta, [nominal_beta(1.2, 0.5)], rtol=1e-15)
+    np.testing.assert_allclose(policy.alpha, [[nominal_alpha(1.2, 0.5)]], rtol=1e-15)  # (1, 1, 3)
+    np.testing.assert_allclose(policy.beta, [[nominal_beta(1.2, 0.5)]], rtol=1e-15)
 
 
 def test_online_coefficients_stay_nominal_until_windows_fill(rng):
@@ -156,10 +157,10 @@ def test_online_estimates_are_eq16_over_the_last_k_rows(rng):
         y1 = np.array([r.velocity_final[i] for r in last_vel])
         x2 = np.array([[r.velocity_initial[i], r.velocity_final[i], 1.0] for r in last_fp])  # eq. (21)
         y2 = np.array([r.placement[i] for r in last_fp])
-        alpha = tikhonov_solve(x1, y1, policy.alpha0[i], step_weights(2, 0.1), [0.1, 0.1, 0.001])
-        beta = tikhonov_solve(x2, y2, policy.beta0[i], step_weights(6, 0.1), [0.1, 0.1, 0.001])
-        np.testing.assert_allclose(policy.alpha[i], alpha, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(policy.beta[i], beta, rtol=1e-9, atol=1e-12)
+        alpha = tikhonov_solve(x1, y1, policy.alpha0[i, 0], step_weights(2, 0.1), [0.1, 0.1, 0.001])
+        beta = tikhonov_solve(x2, y2, policy.beta0[i, 0], step_weights(6, 0.1), [0.1, 0.1, 0.001])
+        np.testing.assert_allclose(policy.alpha[i, 0], alpha, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(policy.beta[i, 0], beta, rtol=1e-9, atol=1e-12)
 
 
 def test_online_plan_is_eq18_then_eq23(rng):
@@ -167,7 +168,7 @@ def test_online_plan_is_eq18_then_eq23(rng):
     for record in lip_records(rng, 3, 8, bias=0.04):
         policy.observe(record)
     x0, v0, vd = rng.uniform(-0.2, 0, 3), rng.uniform(0.3, 0.7, 3), np.full(3, 0.5)
-    alpha, beta = policy.alpha, policy.beta
+    alpha, beta = policy.alpha[:, 0], policy.beta[:, 0]  # (n, 3): the sagittal axis
     v_hat = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
     expected = beta[:, 0] * v_hat + beta[:, 1] * vd + beta[:, 2]  # eq. (23)
     np.testing.assert_allclose(policy.plan(x0, v0, vd), expected, rtol=1e-14)
@@ -205,14 +206,14 @@ def test_online_recovers_a_biased_alpha3(rng):
     records = lip_records(rng, 2, 8, bias=bias)
     for record in records:
         policy.observe(record)
-    alpha = policy.alpha
+    alpha, alpha0 = policy.alpha[:, 0], policy.alpha0[:, 0]  # (n, 3): the sagittal axis
     np.testing.assert_allclose(alpha[:, 2], bias, rtol=0.02)  # Q1's α3 entry is small: it takes the bias
-    np.testing.assert_allclose(alpha[:, :2], policy.alpha0[:, :2], rtol=0.02)
+    np.testing.assert_allclose(alpha[:, :2], alpha0[:, :2], rtol=0.02)
     # the estimated map predicts the biased end velocity far better than α0 does
     test = lip_records(rng, 2, 1, bias=bias)[0]
     row = np.stack([test.com_rel_stance, test.velocity_initial, np.ones(2)], axis=-1)
     err_online = np.abs(np.sum(row * alpha, axis=-1) - test.velocity_final)
-    err_lip = np.abs(np.sum(row * policy.alpha0, axis=-1) - test.velocity_final)
+    err_lip = np.abs(np.sum(row * alpha0, axis=-1) - test.velocity_final)
     assert np.all(err_online < 0.05 * err_lip)
 
 
@@ -261,7 +262,7 @@ def test_nonfinite_plan_argument_raises_and_changes_nothing(rng, cls, argument, 
     }
     args[argument][2] = bad
     with pytest.raises(MeasurementError) as info:
-        policy.plan(**args)
+        policy.plan(Touchdown(**args))
     assert info.value.field == f"{argument}[2]"
     assert argument in str(info.value) and repr(float(bad)) in str(info.value)
     assert np.array_equal(alpha, policy.alpha) and np.array_equal(beta, policy.beta)

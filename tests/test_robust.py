@@ -92,13 +92,13 @@ def test_registered_by_name():
 @pytest.mark.parametrize(
     ("options", "field"),
     [
-        ({"gate_sigmas": 0.0}, "policy.gate_sigmas"),
-        ({"gate_floor": -0.01}, "policy.gate_floor"),
-        ({"gate_floor": np.nan}, "policy.gate_floor"),
-        ({"max_rejections": 0}, "policy.max_rejections"),
-        ({"max_rejections": 2.5}, "policy.max_rejections"),
-        ({"scale_window": 0}, "policy.scale_window"),
-        ({"forgetting": 1.5}, "policy.forgetting"),
+        ({"gate_sigmas": 0.0}, "policy.online_robust.gate_sigmas"),
+        ({"gate_floor": -0.01}, "policy.online_robust.gate_floor"),
+        ({"gate_floor": np.nan}, "policy.online_robust.gate_floor"),
+        ({"max_rejections": 0}, "policy.online_robust.max_rejections"),
+        ({"max_rejections": 2.5}, "policy.online_robust.max_rejections"),
+        ({"scale_window": 0}, "policy.online_robust.scale_window"),
+        ({"forgetting": 1.5}, "policy.online_robust.forgetting"),
     ],
 )
 def test_invalid_configuration_names_the_field(options, field):
@@ -174,7 +174,7 @@ def test_a_push_gives_the_same_velocity_innovation_in_both_stages():
     t_c = time_constant(heights)
     x0, v0 = periodic_gait(0.5, STEP_TIME, t_c)
     vf = end_velocity(x0, v0, STEP_TIME, t_c)
-    policy = OnlineRobustPolicy(heights, STEP_TIME, n=3)
+    policy = OnlineRobustPolicy(com_height=heights, step_time=STEP_TIME, n=3)
     delta = np.array([0.3, -0.2, 0.05])
     innovation = policy.innovations(StepRecord(x0, v0, vf + delta, -x0))
     np.testing.assert_allclose(innovation, np.abs(delta)[:, None] * np.ones(2), rtol=1e-9)
@@ -188,8 +188,8 @@ def test_exact_sensing_on_the_periodic_gait_is_a_fixed_point(step_time):
     walker = SagittalWalker(
         heights, step_time, 0.01, n=heights.size, initial_com_rel_stance=start[0], initial_velocity=start[1]
     )
-    policy = OnlineRobustPolicy(heights, step_time, n=heights.size)
-    log = walker.run(policy, 20, vd)
+    policy = OnlineRobustPolicy(com_height=heights, step_time=step_time, n=heights.size)
+    log = walker.run(policy, 20, vd).axis(0)  # the sagittal view, (steps, n)
     steady = np.broadcast_to(vd, (20, vd.size))
     np.testing.assert_allclose(log.velocity_final, steady, rtol=0, atol=1e-9)
     np.testing.assert_allclose(log.velocity_initial, steady, rtol=0, atol=1e-9)

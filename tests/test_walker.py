@@ -62,12 +62,8 @@ class NanPlacement(Policy):
     def _plan(self, x0, v0, vd):
         return self.lip_placement(x0, v0, vd)
 
-    def plan(self, com_rel_stance, velocity, target_velocity):
-        p = self.lip_placement(
-            np.asarray(com_rel_stance, float),
-            np.asarray(velocity, float),
-            np.broadcast_to(target_velocity, self.n),
-        ).copy()
+    def plan(self, touchdown, *args, **kwargs):
+        p = super().plan(touchdown, *args, **kwargs).copy()  # the LIP placement, (n, d)
         if self.calls >= self.from_call:
             p[self.bad_walker] = np.nan
         self.calls += 1
@@ -145,7 +141,7 @@ def deadbeat_run(steps=5, target=0.5, trace=False):
 
 def test_exact_lip_reaches_target_at_end_of_step_one():
     log = deadbeat_run()
-    assert log.velocity_final.shape == (5, 3)
+    assert log.velocity_final.shape == (5, 3, 1)  # (steps, n, d)
     assert not np.allclose(log.velocity_final[0], 0.5)  # step 0 is not controlled
     np.testing.assert_allclose(log.velocity_final[1:], 0.5, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(log.status, Status.WALKING)
@@ -157,12 +153,12 @@ def test_exact_lip_reaches_target_at_end_of_step_one():
     np.testing.assert_allclose(log.placement_realized, log.placement, atol=1e-14)
     np.testing.assert_allclose(log.placement, log.placement_ideal, atol=1e-9)
     np.testing.assert_array_equal(
-        log.alpha, np.broadcast_to(LipPolicy(com_height=HEIGHTS, n=3).alpha0, (5, 3, 3))
+        log.alpha, np.broadcast_to(LipPolicy(com_height=HEIGHTS, n=3).alpha0, (5, 3, 1, 3))
     )
 
 
 def test_step_bookkeeping():
-    log = deadbeat_run(steps=4)
+    log = deadbeat_run(steps=4).axis(0)  # the sagittal view, (steps, n)
     np.testing.assert_allclose(log.time_end, [0.5, 1.0, 1.5, 2.0])
     np.testing.assert_array_equal(log.com_rel_stance[0], [-0.05, 0.0, 0.03])
     np.testing.assert_array_equal(log.velocity_initial[0], [0.3, 0.0, 0.8])
@@ -181,7 +177,7 @@ def test_step_bookkeeping():
 def test_target_schedule_is_tracked_with_one_step_delay():
     schedule = np.array([0.5, 0.5, 0.8, 0.2, -0.1, 0.4])[:, None]  # (steps + 1, 1)
     walker = SagittalWalker(dt=DT, n=2, initial_velocity=[0.5, 0.2])
-    log = walker.run(LipPolicy(n=2), 5, schedule)
+    log = walker.run(LipPolicy(n=2), 5, schedule).axis(0)
     np.testing.assert_array_equal(log.target_velocity, np.broadcast_to(schedule[:-1], (5, 2)))
     np.testing.assert_allclose(log.velocity_final[1:], np.broadcast_to(schedule[1:-1], (4, 2)), atol=1e-9)
 
@@ -329,6 +325,7 @@ def test_lost_record_reaches_policy_as_invalid():
         np.testing.assert_array_equal(record.com_rel_stance, log.measured_com_rel_stance[j])
         np.testing.assert_array_equal(record.velocity_initial, log.measured_velocity_initial[j])
         np.testing.assert_array_equal(record.velocity_final, log.measured_velocity_final[j])
+        np.testing.assert_array_equal(record.target_velocity, log.target_velocity[j])  # what step j aimed at
         began = -log.measured_com_rel_stance[0] if j == 0 else log.placement[j - 1]
         np.testing.assert_array_equal(record.placement, began)
         np.testing.assert_allclose(record.com_rel_stance, -record.placement, atol=1e-14)  # x̃0 = −p̃
@@ -357,7 +354,9 @@ def test_trace_agrees_with_step_log():
     tr = log.trace
     total = steps * TICKS + 1
     for array in (tr.com_rel_stance, tr.velocity, tr.measured_com_rel_stance, tr.measured_velocity):
-        assert array.shape == (total, n)
+        assert array.shape == (total, n, 1)  # (ticks + 1, n, d)
+    log = log.axis(0)  # the sagittal view: steps (steps, n), trace (ticks + 1, n)
+    tr = log.trace
     np.testing.assert_allclose(tr.time, np.arange(total) * DT, rtol=1e-15)
     assert tr.time[-1] == pytest.approx(log.time_end[-1])
     ends = (np.arange(steps) + 1) * TICKS

@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
-from footplace.experiments.scenario import Scenario, list_scenarios, load_scenario, read_toml
+from footplace.experiments.scenario import Scenario, list_scenarios, load_scenario, per_axis, read_toml
 
 __all__ = ["SWEEP_AXES", "ScenarioPoint", "SweepAxis", "load_points_file", "select_points"]
 
@@ -67,13 +67,25 @@ SWEEP_AXES: dict[str, SweepAxis] = {
     "height": SweepAxis(
         "model COM height error z_c/z − 1", lambda s: s.model.com_height / s.walker.com_height - 1
     ),
-    "bias": SweepAxis("COM reading bias [m]", lambda s: s.sensor.com_position_bias),
+    "bias": SweepAxis("COM reading bias [m]", lambda s: per_axis(s.sensor.com_position_bias, 1)[0]),
     "command": SweepAxis("target schedule", lambda s: math.nan),
     "push": SweepAxis(
         "push magnitude [m/s]", lambda s: s.disturbance.push_velocity if s.disturbance.push_count else 0.0
     ),
     "loss": SweepAxis("record loss probability", lambda s: s.disturbance.record_loss_probability),
     "scale": SweepAxis("COM height z [m] (true = model)", lambda s: s.walker.com_height),
+    "noise3d": SweepAxis("3D: noise SNR [dB]", lambda s: s.sensor.snr_db),
+    "lag3d": SweepAxis("3D: filter τ [s]", lambda s: s.sensor.lowpass_time_constant),
+    "height3d": SweepAxis(
+        "3D: model COM height error z_c/z − 1", lambda s: s.model.com_height / s.walker.com_height - 1
+    ),
+    "bias3d": SweepAxis(
+        "3D: lateral COM reading bias [m]", lambda s: per_axis(s.sensor.com_position_bias, 2)[1]
+    ),
+    "push3d": SweepAxis(
+        "3D: lateral push magnitude [m/s]",
+        lambda s: s.disturbance.push_velocity if s.disturbance.push_count else 0.0,
+    ),
 }
 """Shipped sweeps (``sweeps/<sweep>_*``) → their swept factor."""
 

@@ -1,16 +1,17 @@
 """Control: foot-placement policies behind one interface (layer 3)."""
 
-from footplace.control.base import Policy, StepRecord, check_measurement
+from footplace.control.base import NoOptions, Policy, StepRecord, Touchdown, check_measurement
 from footplace.control.capture_point import CapturePointPolicy
-from footplace.control.hlip import HlipPolicy
-from footplace.control.integral import LipIntegralPolicy
+from footplace.control.hlip import HlipOptions, HlipPolicy
+from footplace.control.integral import IntegralOptions, LipIntegralPolicy
+from footplace.control.knowledge import RobotKnowledge
 from footplace.control.lip import LipPolicy
-from footplace.control.online import OnlineEstimationPolicy
-from footplace.control.raibert import RaibertPolicy
+from footplace.control.online import OnlineEstimationPolicy, OnlineOptions, VelocityMapOptions
+from footplace.control.raibert import RaibertOptions, RaibertPolicy
 from footplace.control.registry import POLICIES, make_policy
-from footplace.control.robust import OnlineRobustPolicy
-from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
-from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
+from footplace.control.robust import OnlineRobustPolicy, RobustOptions
+from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy, RlsOptions
+from footplace.control.you import YouAlphaOptions, YouOptions, YouRegressionPolicy, YouWithVelocityMapPolicy
 
 __all__ = [
     "POLICIES",
@@ -26,7 +27,19 @@ __all__ = [
     "YouRegressionPolicy",
     "YouWithVelocityMapPolicy",
     "Policy",
+    "RobotKnowledge",
     "StepRecord",
+    "Touchdown",
+    "NoOptions",
+    "OnlineOptions",
+    "VelocityMapOptions",
+    "RlsOptions",
+    "RobustOptions",
+    "RaibertOptions",
+    "HlipOptions",
+    "IntegralOptions",
+    "YouOptions",
+    "YouAlphaOptions",
     "check_measurement",
     "make_policy",
 ]

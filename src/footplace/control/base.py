@@ -1,37 +1,72 @@
 """The foot-placement policy interface every controller implements.
 
-Timing (sagittal, fixed step time T). At the touchdown that starts step n a
-policy is
+Timing (fixed step time T). At the touchdown that starts step n a policy is
 
 1. told the completed step n−1 as the robot measured it
    (:meth:`Policy.observe` with a :class:`StepRecord`), then
 2. asked for the placement p^{n+1} that the swing foot will take at the end
    of step n (:meth:`Policy.plan`), given the measured state at the start of
-   step n and the target velocity for the end of step n+1.
+   step n and the target velocity for the end of step n+1 (a
+   :class:`Touchdown`).
 
 p is the foothold relative to the COM at that touchdown [m] (eq. (9)); the
-policy never sees the true state. All arrays have the batch shape ``(n,)``:
-one entry per walker.
+policy never sees the true state.
+
+Axes. A policy runs ``n`` walkers on ``axes`` = d horizontal axes (1:
+sagittal; 2: sagittal x and lateral y, y to the left). Inputs and outputs
+are ``(n, d)`` arrays; with d = 1 an ``(n,)`` array is accepted too, and the
+result then has shape ``(n,)``. Every controller is written once, per axis:
+the base class folds the axes into the batch (``n·d`` independent 1-D
+problems, walker-major). The LIP is isotropic, so each axis obeys the same
+maps; on the lateral axis the gait of alternating feet is period-two (the
+COM sways towards each stance foot, the end-of-step target alternates in
+sign, :func:`footplace.models.lateral_target_velocity`).
+
+The lateral frame (``lateral_frame``) decides what an estimator's offsets
+(α3, β3) can absorb:
+
+* ``"stance"`` (default): mirrored by the stance side, so that the
+  period-two gait looks period-one: a quantity of step n is multiplied by
+  s_n (+1 left stance foot, −1 right), and the end velocity of step n starts
+  step n+1 multiplied by the *carry* c = s_{n+1}/s_n = −1. Side-symmetric
+  errors become a constant offset: a filter's lag on the swaying lateral
+  velocity (3D Cases 2, 3), a swing foot that lands wide on both sides. A
+  constant lateral offset (a COM reading bias) alternates in this frame.
+* ``"world"``: lateral quantities as measured. A constant lateral error is a
+  constant offset, as in the sagittal plane; the filter's lag alternates.
+
+Either way one kind of error alternates; an estimator absorbs it only with a
+regressor in the stance side s_n (the online policies' ``side_offset``, on
+by default: :attr:`plan_side` and ``StepRecord.stance_side`` carry s_n to
+:meth:`_plan` and :meth:`_observe`). Without it, measured: 3D Case 4 lateral
+error 0.22 m/s in the stance frame (LIP 0.21), 3D Case 2 lateral 6e-2 m/s in
+the world frame.
+
+Controllers apply :meth:`Policy.next_start` between their end-of-step
+prediction and their placement law (c = +1 except on the mirrored lateral
+axis).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from footplace._validate import positive, positive_int
-from footplace.errors import MeasurementError
-from footplace.models import GRAVITY, nominal_alpha, nominal_beta, time_constant
+from footplace._validate import positive_int
+from footplace.control.knowledge import RobotKnowledge
+from footplace.errors import ConfigError, MeasurementError, UnknownNameError
+from footplace.models import nominal_alpha, nominal_beta, time_constant
 
-__all__ = ["Policy", "StepRecord", "check_measurement"]
+__all__ = ["NoOptions", "Policy", "StepRecord", "Touchdown", "check_measurement"]
 
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One completed step as measured by the robot, per walker ``(n,)``.
+    """One completed step as measured by the robot, ``(n, d)`` arrays (``(n,)`` for d = 1).
 
     Attributes:
         com_rel_stance: COM position relative to the stance foot at the start
@@ -40,12 +75,49 @@ class StepRecord:
         velocity_final: measured velocity at its end, x̃̇_f [m/s].
         placement: the placement that began the step, p̃ (foot relative to
             COM at its touchdown) [m].
+        target_velocity: the target ẋ_d the step was planned to end at [m/s]
+            (what the robot commanded; optional for policies that do not use it).
+        stance_side: +1 left foot in stance during the step, −1 right, ``(n,)``
+            (optional for d = 1).
     """
 
-    com_rel_stance: np.ndarray
-    velocity_initial: np.ndarray
-    velocity_final: np.ndarray
-    placement: np.ndarray
+    com_rel_stance: ArrayLike
+    velocity_initial: ArrayLike
+    velocity_final: ArrayLike
+    placement: ArrayLike
+    target_velocity: ArrayLike | None = None
+    stance_side: ArrayLike | None = None
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """What a policy plans from at the touchdown starting step n.
+
+    Attributes:
+        com_rel_stance: measured x̃_0^n, COM relative to the new stance foot [m], ``(n, d)``.
+        velocity: measured x̃̇_0^n [m/s], ``(n, d)``.
+        target_velocity: ẋ_d^{n+1}, the target for the end of step n+1 [m/s], ``(n, d)``.
+        stance_side: s_n, +1 left foot in stance during step n, −1 right, ``(n,)``
+            (optional for d = 1).
+    """
+
+    com_rel_stance: ArrayLike
+    velocity: ArrayLike
+    target_velocity: ArrayLike
+    stance_side: ArrayLike | None = None
+
+
+@dataclass(frozen=True)
+class NoOptions:
+    """A policy without options of its own."""
+
+
+def _reject_kind(name, value):
+    """Refuse what numpy would quietly turn into a float: strings, bools, complex, times."""
+    kind = value.dtype.kind if isinstance(value, np.ndarray) else np.asarray(value).dtype.kind
+    if kind not in "fiu":
+        shown = value if np.ndim(value) == 0 else np.asarray(value).tolist()
+        raise MeasurementError(name, shown, "must be a real number or an array of real numbers")
 
 
 def check_measurement(name, value, n, valid=None):
@@ -56,6 +128,7 @@ def check_measurement(name, value, n, valid=None):
     Raises:
         MeasurementError: naming ``name`` and the first non-finite value.
     """
+    _reject_kind(name, value)
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,))
     except (TypeError, ValueError):
@@ -69,119 +142,377 @@ def check_measurement(name, value, n, valid=None):
     return arr
 
 
+def _check_axes(name, value, n, d, valid=None):
+    """``value`` as a float ``(n, d)`` array (an ``(n,)`` one for d = 1), or raise.
+
+    Raises:
+        MeasurementError: naming ``name``: not real numbers, a shape that does
+            not fit ``(n, d)``, or a non-finite (valid) entry.
+    """
+    _reject_kind(name, value)
+    arr = np.asarray(value, dtype=float)
+    if d == 1 and arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim > 2 or (arr.ndim == 2 and arr.shape[1] != d) or (arr.ndim == 1 and arr.shape[0] != d):
+        expected = f"({n},) or ({n}, 1)" if d == 1 else f"({n}, {d})"
+        raise MeasurementError(name, arr.tolist(), f"must have shape {expected} for a policy on {d} axes")
+    try:
+        arr = np.broadcast_to(arr, (n, d))
+    except ValueError:
+        raise MeasurementError(name, arr.tolist(), f"must have shape ({n}, {d})") from None
+    finite = np.isfinite(arr)
+    if valid is not None:
+        finite = finite | ~valid[:, None]
+    if not finite.all():
+        i, a = (int(k) for k in np.argwhere(~finite)[0])
+        index = f"[{i}]" if d == 1 else f"[{i}, {a}]"
+        raise MeasurementError(f"{name}{index}", float(arr[i, a]), "must be finite")
+    return arr
+
+
 _RECORD_FIELDS = ("com_rel_stance", "velocity_initial", "velocity_final", "placement")
 _PLAN_FIELDS = ("com_rel_stance", "velocity", "target_velocity")
 
 
-def _check_stacked(names, values, n, valid=None):
-    """:func:`check_measurement` of each of ``values``, stacked: a new ``(len(values), n)`` array.
+def _check_stacked(names, values, n, d, valid=None):
+    """:func:`_check_axes` of each of ``values``, stacked: a new ``(len(values), n, d)`` array.
 
-    The usual case, every value an ``(n,)`` array of finite numbers, costs one
-    conversion and one finiteness test; anything else is checked value by
-    value, in order, so the same :class:`MeasurementError` is raised.
+    The usual case, every value a float ``(n, d)`` (or, d = 1, ``(n,)``) array of
+    finite numbers, costs one conversion and one finiteness test; anything else
+    is checked value by value, in order, so the same :class:`MeasurementError`
+    is raised.
     """
-    try:
-        stacked = np.array(values, dtype=float)
-    except (TypeError, ValueError):
-        stacked = None
-    if stacked is not None and stacked.shape == (len(values), n) and np.isfinite(stacked).all():
-        return stacked
-    checked = [check_measurement(name, value, n, valid) for name, value in zip(names, values, strict=True)]
+    fast = all(isinstance(v, np.ndarray) and v.dtype.kind == "f" for v in values)
+    if fast:
+        try:
+            stacked = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            stacked = None
+        if stacked is not None:
+            if d == 1 and stacked.shape == (len(values), n):
+                stacked = stacked[..., None]
+            if stacked.shape == (len(values), n, d) and np.isfinite(stacked).all():
+                return stacked
+    checked = [_check_axes(name, value, n, d, valid) for name, value in zip(names, values, strict=True)]
     return np.stack(checked)
 
 
 class Policy(ABC):
-    """A batch of ``n`` foot-placement controllers sharing one configuration.
+    """A batch of ``n`` foot-placement controllers on ``axes`` axes sharing one configuration.
 
     Args:
-        com_height: the model's COM height z_c [m], scalar or ``(n,)``.
-        step_time: step duration T [s], scalar or ``(n,)``.
-        n: batch size (walkers).
-        gravity: g [m/s²].
+        robot: what the robot knows (:class:`RobotKnowledge`; default: the
+            paper's robot, z_c = 1.2 m, T = 0.5 s, no known filter).
+        options: the policy's own options, an instance of its
+            :attr:`Options` dataclass (default: the controller's defaults).
+        n: batch size (walkers); default: the length of the array-valued
+            fields of ``robot``, else 1.
+        axes: d, horizontal axes (1 sagittal, 2 sagittal + lateral).
+        lateral_frame: ``"world"`` or ``"stance"`` (mirrored by the stance
+            side); see the module docstring.
+        **changes: fields of :class:`RobotKnowledge` or of :attr:`Options` to
+            change, by name (``com_height=1.32``, ``k_fp=8``): shorthand for
+            ``dataclasses.replace`` of ``robot`` or ``options``.
+
+    Raises:
+        UnknownNameError: a name in ``changes`` is neither a knowledge field
+            nor an option of this policy.
+        ConfigError: a value is invalid (its field is named as
+            ``policy.METHOD.OPTION`` or ``model.FIELD``).
     """
 
     name: ClassVar[str] = "policy"
-    knows_sensor_filter: ClassVar[bool] = False
-    """True for a policy told the robot's own estimator filter: it takes
-    ``filter_time_constant`` [s] and ``filter_sample_time`` [s], and the
-    experiment runner passes it the scenario's (a design value of the robot)."""
+    Options: ClassVar[type] = NoOptions
+    """The frozen dataclass of this policy's own options (validated on construction)."""
 
-    def __init__(self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY):
+    def __init__(
+        self,
+        robot: RobotKnowledge | None = None,
+        options=None,
+        *,
+        n: int | None = None,
+        axes: int = 1,
+        lateral_frame: str = "stance",
+        **changes,
+    ) -> None:
+        if robot is not None and not isinstance(robot, RobotKnowledge):
+            raise ConfigError("robot", robot, "must be a RobotKnowledge (pass com_height=... by keyword)")
+        known = RobotKnowledge.field_names()
+        option_names = tuple(f.name for f in fields(self.Options))
+        for key in changes:
+            if key not in known and key not in option_names:
+                raise UnknownNameError(
+                    f"option of policy {self.name!r}", key, sorted((*option_names, *known))
+                )
+        robot = replace(robot or RobotKnowledge(), **{k: v for k, v in changes.items() if k in known})
+        try:
+            if options is None:
+                options = self.Options()
+            elif not isinstance(options, self.Options):
+                raise ConfigError("options", options, f"must be a {self.Options.__qualname__}")
+            options = replace(options, **{k: v for k, v in changes.items() if k in option_names})
+        except ConfigError as exc:
+            field = exc.field
+            if field.startswith("policy.") and not field.startswith(f"policy.{self.name}."):
+                field = f"policy.{self.name}.{field[len('policy.') :]}"
+            raise ConfigError(field, exc.value, exc.reason) from None
+        if n is None:
+            n = robot.size() or 1
         self.n = positive_int("n", n)
-        self.com_height = np.broadcast_to(positive("model.com_height", com_height), (self.n,))
-        self.step_time = np.broadcast_to(positive("walker.step_time", step_time), (self.n,))
-        self.gravity = float(positive("gravity", gravity))
+        self.axes = positive_int("axes", axes)
+        if self.axes > 2:
+            raise ConfigError("axes", axes, "must be 1 (sagittal) or 2 (sagittal and lateral)")
+        if lateral_frame not in ("world", "stance"):
+            raise ConfigError("lateral_frame", lateral_frame, "must be 'world' or 'stance'")
+        self.lateral_frame = lateral_frame
+        self._mirrored = self.axes > 1 and lateral_frame == "stance"
+        self.robot = robot
+        self.options = options
+        self.batch = self.n * self.axes
+        """n·d: the folded batch every controller computes on, walker-major."""
+
+        def folded(name):
+            return np.repeat(robot.per_walker(name, self.n), self.axes)  # (n·d,)
+
+        self.com_height = folded("com_height")
+        self.step_time = folded("step_time")
+        self.gravity = robot.gravity
         self.t_c = time_constant(self.com_height, self.gravity)
-        self.alpha0 = nominal_alpha(self.com_height, self.step_time, self.gravity)  # (n, 3)
-        self.beta0 = nominal_beta(self.com_height, self.step_time, self.gravity)  # (n, 3)
+        self._alpha0 = nominal_alpha(self.com_height, self.step_time, self.gravity)  # (n·d, 3)
+        self._beta0 = nominal_beta(self.com_height, self.step_time, self.gravity)  # (n·d, 3)
+        self.carry = np.tile(np.array([1.0, -1.0 if self._mirrored else 1.0][: self.axes]), self.n)
+        """c per folded entry: +1, or −1 on the mirrored lateral axis (see the module docstring)."""
+        self._observations = 0
+        self.plan_side = np.zeros(self.batch)
+        try:
+            self._build()
+        except ConfigError as exc:
+            field = exc.field
+            if field.startswith("policy.") and not field.startswith(f"policy.{self.name}."):
+                field = f"policy.{self.name}.{field[len('policy.') :]}"
+            raise ConfigError(field, exc.value, exc.reason) from None
+
+    def __repr__(self) -> str:
+        opts = ", ".join(f"{f.name}={getattr(self.options, f.name)!r}" for f in fields(self.options))
+        frame = f", lateral_frame={self.lateral_frame!r}" if self.axes > 1 else ""
+        return f"{type(self).__name__}(n={self.n}, axes={self.axes}{frame}{', ' if opts else ''}{opts})"
+
+    def _build(self) -> None:  # noqa: B027 -- optional: a policy without state builds nothing
+        """Set up the policy's own state from :attr:`options` (called by ``__init__``)."""
 
     # -- the interface ---------------------------------------------------
-    def reset(self):  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
+    def reset(self) -> None:
         """Forget everything learned; back to the state after construction."""
+        self._observations = 0
+        self._reset()
 
-    def observe(self, record: StepRecord, valid=None):
+    def _reset(self) -> None:  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
+        """Forget the subclass's learned state."""
+
+    def observe(self, record: StepRecord, valid: ArrayLike | None = None) -> None:
         """Take in a completed step; entries where ``valid`` is False are missing.
 
+        Args:
+            record: the step, ``(n, d)`` arrays (or ``(n,)`` for d = 1).
+            valid: optional booleans ``(n,)``, one per walker.
+
         Raises:
-            MeasurementError: a (valid) entry is not finite; nothing changes.
+            MeasurementError: a (valid) entry is not finite, a shape does not
+                fit, or ``record`` is not a :class:`StepRecord`; nothing changes.
         """
+        if not isinstance(record, StepRecord):
+            raise MeasurementError("record", type(record).__name__, "must be a StepRecord")
         if valid is not None:
-            valid = np.asarray(valid, dtype=bool)
+            raw = np.asarray(valid)
+            if raw.dtype.kind not in "biu":
+                raise MeasurementError("valid", raw.tolist(), "must be booleans, one per walker")
+            valid = raw.astype(bool)
             if valid.shape != (self.n,):
-                valid = np.broadcast_to(valid, (self.n,))
+                try:
+                    valid = np.broadcast_to(valid, (self.n,))
+                except ValueError:
+                    raise MeasurementError("valid", raw.tolist(), f"must have shape ({self.n},)") from None
+        n, d = self.n, self.axes
         checked = _check_stacked(
             _RECORD_FIELDS,
             (record.com_rel_stance, record.velocity_initial, record.velocity_final, record.placement),
-            self.n,
+            n,
+            d,
             valid,
-        )
+        )  # (4, n, d)
+        target = None
+        if record.target_velocity is not None:
+            target = _check_axes("target_velocity", record.target_velocity, n, d, valid)
+        side = self._check_side(record.stance_side)
+        self._observations += 1
         if valid is not None:
             if valid.all():
                 valid = None  # nothing missing: the unmasked path
             elif not valid.any():
                 return
-        self._observe(StepRecord(*checked), valid)
+        if self._mirrored:
+            mirror = self._mirror(side)  # (n, d)
+            checked = checked * mirror
+            target = None if target is None else target * mirror
+        if d > 1 and valid is not None:
+            valid = np.repeat(valid, d)
+        shape = (self.batch,)
+        folded = [a.reshape(shape) for a in checked]
+        self._observe(
+            StepRecord(*folded, None if target is None else target.reshape(shape), self._folded_side(side)),
+            valid,
+        )
 
-    def plan(self, com_rel_stance, velocity, target_velocity):
+    def plan(
+        self,
+        touchdown: Touchdown | ArrayLike,
+        velocity: ArrayLike | None = None,
+        target_velocity: ArrayLike | None = None,
+        *,
+        stance_side: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
         """Placement p^{n+1} [m] for the touchdown ending the current step.
 
+        Call as ``plan(Touchdown(...))`` or ``plan(com_rel_stance, velocity,
+        target_velocity, stance_side=...)``.
+
         Args:
-            com_rel_stance: measured x̃_0^n at the start of the current step [m].
-            velocity: measured x̃̇_0^n [m/s].
-            target_velocity: ẋ_d^{n+1} [m/s].
+            touchdown: a :class:`Touchdown`, or the measured x̃_0^n [m].
+            velocity: measured x̃̇_0^n [m/s] (without a :class:`Touchdown`).
+            target_velocity: ẋ_d^{n+1} [m/s] (without a :class:`Touchdown`).
+            stance_side: s_n ``(n,)`` (without a :class:`Touchdown`).
 
         Returns:
-            finite ``(n,)`` placements relative to the COM at touchdown [m].
+            finite placements relative to the COM at touchdown [m]: ``(n, d)``,
+            or ``(n,)`` when d = 1 and the inputs were ``(n,)`` arrays or
+            numbers (a scalar robot, n = 1, gets a ``(1,)`` array). Planning does
+            not change the policy's state: it may be called again with
+            fresher measurements during a step.
+
+        Raises:
+            MeasurementError: an input is not finite or does not fit ``(n, d)``.
         """
-        x0, v0, vd = _check_stacked(_PLAN_FIELDS, (com_rel_stance, velocity, target_velocity), self.n)
+        if isinstance(touchdown, Touchdown):
+            x0, v0, vd, stance_side = (
+                touchdown.com_rel_stance,
+                touchdown.velocity,
+                touchdown.target_velocity,
+                touchdown.stance_side,
+            )
+        else:
+            x0, v0, vd = touchdown, velocity, target_velocity
+        n, d = self.n, self.axes
+        flat = d == 1 and max(np.ndim(x0), np.ndim(v0), np.ndim(vd)) <= 1
+        x0, v0, vd = _check_stacked(_PLAN_FIELDS, (x0, v0, vd), n, d)  # (n, d) each
+        side = self._check_side(stance_side)
+        if self._mirrored:
+            now = self._mirror(side)
+            nxt = self._mirror(-side)
+            x0, v0, vd = x0 * now, v0 * now, vd * nxt
+        shape = (self.batch,)
+        x0, v0, vd = x0.reshape(shape), v0.reshape(shape), vd.reshape(shape)
+        self.plan_side = self._folded_side(side)
         placement = self._plan(x0, v0, vd)
         if not np.isfinite(placement).all():
             fallback = self.lip_placement(x0, v0, vd)
             placement = np.where(np.isfinite(placement), placement, fallback)
             if not np.isfinite(placement).all():
                 i = int(np.flatnonzero(~np.isfinite(placement))[0])
-                raise MeasurementError(f"velocity[{i}]", float(v0[i]), "gives a non-finite placement")
-        return placement
+                raise MeasurementError(
+                    f"velocity[{i // d}]" + (f"[{i % d}]" if d > 1 else ""),
+                    float(v0[i]),
+                    "gives a non-finite placement",
+                )
+        placement = placement.reshape(n, d)
+        if self._mirrored:
+            placement = placement * nxt
+        return placement[:, 0] if flat else placement
+
+    def _check_side(self, stance_side):
+        """s ``(n,)`` of ±1 (int8); None means +1, allowed only for d = 1."""
+        if stance_side is None:
+            if self._mirrored:
+                raise MeasurementError(
+                    "stance_side", None, "is needed on the lateral axis (+1 left, -1 right)"
+                )
+            return None
+        side = np.asarray(stance_side)
+        if side.dtype.kind not in "iuf":
+            raise MeasurementError("stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
+        try:
+            side = np.broadcast_to(side, (self.n,))
+        except ValueError:
+            raise MeasurementError("stance_side", side.tolist(), f"must have shape ({self.n},)") from None
+        if not np.all((side == 1) | (side == -1)):
+            raise MeasurementError("stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
+        return side.astype(np.int8)
+
+    def _folded_side(self, side):
+        """s_n per folded entry ``(n·d,)``: the stance side on the lateral axis (d = 2), else 0."""
+        folded = np.zeros((self.n, self.axes))
+        if self.axes > 1 and side is not None:
+            folded[:, 1] = side
+        return folded.reshape(self.batch)
+
+    def _mirror(self, side):
+        """σ ``(n, d)``: 1 on the sagittal axis, the stance side on the lateral one."""
+        mirror = np.ones((self.n, self.axes))
+        mirror[:, 1] = side
+        return mirror
+
+    def _unfold(self, coefficients):
+        """A folded ``(n·d, 3)`` array as ``(n, d, 3)``."""
+        return np.asarray(coefficients).reshape(self.n, self.axes, -1)
 
     @property
-    def alpha(self):
-        """Current velocity-map coefficients α, ``(n, 3)`` (eq. (13))."""
-        return self.alpha0
+    def alpha(self) -> NDArray[np.float64]:
+        """Current velocity-map coefficients α, ``(n, d, 3)`` (eq. (13)), in the mirrored frame."""
+        return self._unfold(self._alpha())
 
     @property
-    def beta(self):
-        """Current placement-map coefficients β, ``(n, 3)`` (eq. (20))."""
-        return self.beta0
+    def beta(self) -> NDArray[np.float64]:
+        """Current placement-map coefficients β, ``(n, d, 3)`` (eq. (20)), in the mirrored frame."""
+        return self._unfold(self._beta())
 
-    # -- for subclasses --------------------------------------------------
+    @property
+    def alpha0(self) -> NDArray[np.float64]:
+        """Nominal LIP α0 of the robot's model, ``(n, d, 3)`` (eqs. (12)-(13))."""
+        return self._unfold(self._alpha0)
+
+    @property
+    def beta0(self) -> NDArray[np.float64]:
+        """Nominal LIP β0 of the robot's model, ``(n, d, 3)`` (eqs. (19)-(20))."""
+        return self._unfold(self._beta0)
+
+    # -- for subclasses: folded (n·d,) arrays ------------------------------
+    def _alpha(self):
+        """Current α, folded ``(n·d, 3)``."""
+        return self._alpha0
+
+    def _beta(self):
+        """Current β, folded ``(n·d, 3)``."""
+        return self._beta0
+
     def _observe(self, record: StepRecord, valid):  # noqa: B027 -- optional: not every policy learns
-        """Learn from a validated record (default: nothing to learn)."""
+        """Learn from a validated, mirrored record of folded ``(n·d,)`` arrays.
+
+        ``record.stance_side`` is s_n per folded entry on the lateral axis,
+        0 on the sagittal one.
+        """
 
     @abstractmethod
     def _plan(self, x0, v0, vd):
-        """Placement from validated ``(n,)`` inputs."""
+        """Placement from validated, mirrored, folded ``(n·d,)`` inputs (in step n+1's frame).
+
+        :attr:`plan_side` holds s_n of the step being planned from, per folded
+        entry on the lateral axis (0 on the sagittal one); step n+1's side is −s_n.
+        """
+
+    def next_start(self, velocity_end):
+        """The end velocity of step n in step n+1's frame: c · ẋ_f (see the module docstring)."""
+        return self.carry * velocity_end if self._mirrored else velocity_end
 
     def lip_placement(self, x0, v0, vd):
-        """The fixed-LIP placement: eq. (2) prediction then eq. (7)/(9)."""
-        v_end = self.alpha0[:, 0] * x0 + self.alpha0[:, 1] * v0
-        return self.beta0[:, 0] * v_end + self.beta0[:, 1] * vd
+        """The fixed-LIP placement: eq. (2) prediction then eq. (7)/(9), folded."""
+        v_end = self.next_start(self._alpha0[:, 0] * x0 + self._alpha0[:, 1] * v0)
+        return self._beta0[:, 0] * v_end + self._beta0[:, 1] * vd

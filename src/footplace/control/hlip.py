@@ -21,14 +21,16 @@ u* = 2 (x − p*)* + ẋ_d T_D, which ends every step at ẋ_d.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from footplace._validate import finite, non_negative
 from footplace.control.base import Policy
 from footplace.errors import ConfigError
-from footplace.models import GRAVITY, periodic_gait, propagate, transition_matrix
+from footplace.models import periodic_gait, propagate, transition_matrix
 
-__all__ = ["HlipPolicy", "hlip_step_matrices", "hlip_deadbeat_gain"]
+__all__ = ["HlipOptions", "HlipPolicy", "hlip_step_matrices", "hlip_deadbeat_gain"]
 
 
 def hlip_step_matrices(single_support_time, double_support_time, t_c):
@@ -46,6 +48,24 @@ def hlip_deadbeat_gain(single_support_time, double_support_time, t_c):
     tau = np.asarray(single_support_time, dtype=float) / t_c
     k2 = np.asarray(double_support_time, dtype=float) + t_c / np.tanh(tau)
     return np.stack([np.ones_like(k2), k2], axis=-1)
+
+
+@dataclass(frozen=True)
+class HlipOptions:
+    """Options of :class:`HlipPolicy` (see there)."""
+
+    double_support_time: object = 0.0
+    gain: object = None
+
+    def __post_init__(self):
+        t_d = non_negative("policy.double_support_time", self.double_support_time)
+        if t_d.ndim > 1:
+            raise ConfigError(
+                "policy.double_support_time", t_d.tolist(), "must be a number or one per walker"
+            )
+        object.__setattr__(self, "double_support_time", t_d)
+        if self.gain is not None:
+            object.__setattr__(self, "gain", finite("policy.gain", self.gain))
 
 
 class HlipPolicy(Policy):
@@ -67,55 +87,60 @@ class HlipPolicy(Policy):
     plus a term (K_1 − 1) x̂⁻_1 that vanishes for the deadbeat K_1 = 1 and
     has no eq. (20) counterpart otherwise.
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`; ``step_time``
-            is the whole step T = T_S + T_D [s].
+    Lateral axis: the same law in the mirrored frame, with the predicted
+    pre-impact state carried into the next step's frame
+    (:meth:`~footplace.control.Policy.next_start`). With T_D = 0 and the
+    deadbeat K it is the LIP policy there too; otherwise its P1 orbit is the
+    sagittal one, and the lateral period-two orbit of Xiong and Ames is not
+    modelled.
+
+    Options (:class:`HlipOptions`):
         double_support_time: T_D [s], 0 ≤ T_D < T (default 0: the
-            instantaneous support exchange of :class:`~footplace.sim.SagittalWalker`).
+            instantaneous support exchange of the LIP walker).
         gain: K = [K_1 [–], K_2 [s]], ``(2,)`` or ``(n, 2)``; default ``None``
             for K_deadbeat. Must make A + B K stable (spectral radius < 1).
 
     Raises:
-        ConfigError: ``policy.double_support_time`` or ``policy.gain`` invalid.
+        ConfigError: ``policy.hlip.double_support_time`` or ``policy.hlip.gain`` invalid.
     """
 
     name = "hlip"
+    Options = HlipOptions
 
-    def __init__(
-        self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY, double_support_time=0.0, gain=None
-    ):
-        super().__init__(com_height, step_time, n=n, gravity=gravity)
-        t_d = np.broadcast_to(non_negative("policy.double_support_time", double_support_time), (self.n,))
+    def _build(self):
+        o = self.options
+        t_d = np.repeat(np.broadcast_to(o.double_support_time, (self.n,)), self.axes)
         if np.any(t_d >= self.step_time):
-            raise ConfigError("policy.double_support_time", double_support_time, "must be < walker.step_time")
+            raise ConfigError(
+                "policy.double_support_time", o.double_support_time.tolist(), "must be < walker.step_time"
+            )
         self.double_support_time = t_d
         self.single_support_time = self.step_time - t_d
-        if gain is None:
+        if o.gain is None:
             self.gain = hlip_deadbeat_gain(self.single_support_time, t_d, self.t_c)
         else:
-            gain_arr = finite("policy.gain", gain)
-            if gain_arr.shape not in ((2,), (self.n, 2)):
-                raise ConfigError("policy.gain", gain, f"must have shape (2,) or ({self.n}, 2)")
-            self.gain = np.broadcast_to(gain_arr, (self.n, 2)).copy()
+            if o.gain.shape not in ((2,), (self.n, 2)):
+                raise ConfigError("policy.gain", o.gain.tolist(), f"must have shape (2,) or ({self.n}, 2)")
+            self.gain = np.repeat(np.broadcast_to(o.gain, (self.n, 2)), self.axes, axis=0)  # (n·d, 2)
             a, b = hlip_step_matrices(self.single_support_time, t_d, self.t_c)
-            closed = a + b[..., :, None] * self.gain[..., None, :]  # A + B K, (n, 2, 2)
+            closed = a + b[..., :, None] * self.gain[..., None, :]  # A + B K, (n·d, 2, 2)
             if np.any(np.max(np.abs(np.linalg.eigvals(closed)), axis=-1) >= 1):
-                raise ConfigError("policy.gain", gain, "makes the H-LIP step-to-step map unstable")
+                raise ConfigError("policy.gain", o.gain.tolist(), "makes the H-LIP step-to-step map unstable")
 
     def orbit(self, target_velocity):
         """P1 orbit at ẋ_d: (pre-impact COM rel. stance [m], step length u* [m])."""
         x_end = -periodic_gait(target_velocity, self.single_support_time, self.t_c)[0]
         return x_end, 2 * x_end + target_velocity * self.double_support_time
 
-    @property
-    def beta(self):
+    def _beta(self):
         k1, k2 = self.gain[:, 0], self.gain[:, 1]
         x_end_per_velocity, _ = self.orbit(1.0)
         b2 = (2 - k1) * x_end_per_velocity + self.double_support_time - k2
-        return np.stack([k2, b2, np.zeros(self.n)], axis=-1)
+        return np.stack([k2, b2, np.zeros(self.batch)], axis=-1)
 
     def _plan(self, x0, v0, vd):
         x_pre, v_pre = propagate(x0 + v0 * self.double_support_time, v0, self.single_support_time, self.t_c)
+        x_pre, v_pre = self.next_start(x_pre), self.next_start(v_pre)
         x_star, u_star = self.orbit(vd)
         step = u_star + self.gain[:, 0] * (x_pre - x_star) + self.gain[:, 1] * (v_pre - vd)
         return step - x_pre

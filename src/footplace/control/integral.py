@@ -7,14 +7,42 @@ correction of the velocity commanded to the LIP placement law (eq. (9)).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from footplace._validate import positive
+from footplace.control.base import StepRecord
 from footplace.control.lip import LipPolicy
-from footplace.errors import ConfigError
-from footplace.models import GRAVITY
+from footplace.errors import ConfigError, MeasurementError
 
-__all__ = ["LipIntegralPolicy"]
+__all__ = ["IntegralOptions", "LipIntegralPolicy"]
+
+
+@dataclass(frozen=True)
+class IntegralOptions:
+    """Options of :class:`LipIntegralPolicy`.
+
+    Attributes:
+        integral_gain: k_I, per step [–] (default 0.25), 0 < k_I < 1.
+        integral_limit: I_max, largest correction of the command [m/s]
+            (default 0.5 m/s, the largest error a LIP baseline shows in the
+            paper's cases, 0.3 m/s, with margin).
+    """
+
+    integral_gain: float = 0.25
+    integral_limit: float = 0.5
+
+    def __post_init__(self):
+        gain = float(positive("policy.integral_gain", self.integral_gain))
+        if gain >= 1:
+            raise ConfigError(
+                "policy.integral_gain", self.integral_gain, "must be < 1 (the loop is unstable)"
+            )
+        object.__setattr__(self, "integral_gain", gain)
+        object.__setattr__(
+            self, "integral_limit", float(positive("policy.integral_limit", self.integral_limit))
+        )
 
 
 class LipIntegralPolicy(LipPolicy):
@@ -37,64 +65,50 @@ class LipIntegralPolicy(LipPolicy):
     double pole z = 1/2, the smallest spectral radius this one-step-delayed
     integrator can reach; 0 < k_I < 1 is stable (|z| = √k_I above 1/4).
 
-    The policy remembers the targets of its last two :meth:`plan` calls to
-    know which target each observed step had (one plan per step, as in
-    :class:`~footplace.sim.SagittalWalker`); the first step's target is
-    never given to it, so that step is not integrated.
+    Each record must carry the target its step was planned for
+    (``StepRecord.target_velocity``, which the robot commanded); planning
+    keeps no state, so a rejected or repeated :meth:`plan` changes nothing.
+    The record of the walk's first step (the first :meth:`observe` after
+    construction or :meth:`reset`) is not integrated: the policy did not
+    place the foot that began it.
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
-        integral_gain: k_I, per step [–] (default 0.25), 0 < k_I < 1.
-        integral_limit: I_max, largest correction of the command [m/s]
-            (default 0.5 m/s, the largest error a LIP baseline shows in the
-            paper's cases, 0.3 m/s, with margin).
+    Options: :class:`IntegralOptions`.
 
     Raises:
-        ConfigError: ``policy.integral_gain`` or ``policy.integral_limit``
-            invalid.
+        ConfigError: ``policy.lip_integral.integral_gain`` or
+            ``policy.lip_integral.integral_limit`` invalid.
     """
 
     name = "lip_integral"
+    Options = IntegralOptions
 
-    def __init__(
-        self,
-        com_height=1.2,
-        step_time=0.5,
-        *,
-        n=1,
-        gravity=GRAVITY,
-        integral_gain=0.25,
-        integral_limit=0.5,
-    ):
-        super().__init__(com_height, step_time, n=n, gravity=gravity)
-        self.integral_gain = float(positive("policy.integral_gain", integral_gain))
-        if self.integral_gain >= 1:
-            raise ConfigError("policy.integral_gain", integral_gain, "must be < 1 (the loop is unstable)")
-        self.integral_limit = float(positive("policy.integral_limit", integral_limit))
-        self.integral = np.zeros(self.n)  # I [m/s]
-        self._targets = np.zeros((2, self.n))  # targets of the last two plans, newest last
-        self._plans = 0
+    def _build(self):
+        self.integral_gain = self.options.integral_gain
+        self.integral_limit = self.options.integral_limit
+        self.integral = np.zeros(self.batch)  # I [m/s]
 
-    def reset(self):
+    def _reset(self):
         self.integral[...] = 0.0
-        self._targets[...] = 0.0
-        self._plans = 0
 
     @property
     def correction(self):
         """Current command correction −k_I I [m/s], ``(n,)``."""
         return -self.integral_gain * self.integral
 
+    def observe(self, record, valid=None):
+        if isinstance(record, StepRecord) and record.target_velocity is None:
+            raise MeasurementError(
+                "record.target_velocity", None, "lip_integral needs the target each step was planned for"
+            )
+        super().observe(record, valid)
+
     def _observe(self, record, valid):
-        if self._plans < 2:
+        if self._observations < 2:
             return
-        error = record.velocity_final - self._targets[0]
+        error = record.velocity_final - record.target_velocity
         bound = self.integral_limit / self.integral_gain
         updated = np.clip(self.integral + error, -bound, bound)
         self.integral[...] = updated if valid is None else np.where(valid, updated, self.integral)
 
     def _plan(self, x0, v0, vd):
-        self._targets[0] = self._targets[1]
-        self._targets[1] = vd
-        self._plans += 1
         return self.lip_placement(x0, v0, vd + self.correction)

@@ -2,16 +2,69 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from footplace._validate import coefficient_weights, positive, positive_int
 from footplace.control.base import Policy
+from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov, step_weights
-from footplace.models import GRAVITY
 
-__all__ = ["OnlineEstimationPolicy"]
+__all__ = ["OnlineEstimationPolicy", "OnlineOptions", "VelocityMapOptions"]
 
 _ALPHA, _BETA = 0, 1  # stage axis of the shared estimator
+
+
+@dataclass(frozen=True)
+class VelocityMapOptions:
+    """The α stage (eqs. (13)-(16), (18)): window, row gain and regularisation.
+
+    Attributes:
+        k_vel: α window length (paper: 2).
+        gain_vel: G_P of P1 (paper: 0.1, so P1 = diag(0.1, 0.2)).
+        reg_vel: diag(Q1) (paper: [0.1, 0.1, 0.001]).
+    """
+
+    k_vel: int = 2
+    gain_vel: float = 0.1
+    reg_vel: tuple = (0.1, 0.1, 0.001)
+
+    def __post_init__(self):
+        object.__setattr__(self, "k_vel", positive_int("policy.k_vel", self.k_vel))
+        object.__setattr__(self, "gain_vel", float(positive("policy.gain_vel", self.gain_vel)))
+        weights = coefficient_weights("policy.reg_vel", self.reg_vel)
+        object.__setattr__(self, "reg_vel", tuple(float(w) for w in weights))
+
+
+@dataclass(frozen=True)
+class OnlineOptions(VelocityMapOptions):
+    """Options of :class:`OnlineEstimationPolicy`: both stages (paper's values).
+
+    Attributes:
+        k_fp: β window length (paper: 6).
+        gain_fp: G_P of P2 (paper: 0.1, so P2 = diag(0.1, ..., 0.6)).
+        reg_fp: diag(Q2) (paper: [0.1, 0.1, 0.001]).
+        side_offset: on the lateral axis of a 3D walker (alternating feet), a
+            fourth coefficient per stage, an offset that changes sign with the
+            stance side (its regressor is s_n, its prior 0, its weight in Q
+            the offset's; on the sagittal axis its regressor is 0). Ignored
+            on one axis, where the policy is the paper's.
+    """
+
+    k_fp: int = 6
+    gain_fp: float = 0.1
+    reg_fp: tuple = (0.1, 0.1, 0.001)
+    side_offset: bool = True
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not isinstance(self.side_offset, bool):
+            raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
+        object.__setattr__(self, "k_fp", positive_int("policy.k_fp", self.k_fp))
+        object.__setattr__(self, "gain_fp", float(positive("policy.gain_fp", self.gain_fp)))
+        weights = coefficient_weights("policy.reg_fp", self.reg_fp)
+        object.__setattr__(self, "reg_fp", tuple(float(w) for w in weights))
 
 
 class OnlineEstimationPolicy(Policy):
@@ -30,59 +83,64 @@ class OnlineEstimationPolicy(Policy):
     stage axis; the shorter α window is the tail of a ``max(k_vel, k_fp)``
     window whose older rows carry zero weight.
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
-        k_vel: α window length (paper: 2).
-        k_fp: β window length (paper: 6).
-        gain_vel: G_P of P1 (paper: 0.1, so P1 = diag(0.1, 0.2)).
-        gain_fp: G_P of P2 (paper: 0.1, so P2 = diag(0.1, ..., 0.6)).
-        reg_vel: diag(Q1) (paper: [0.1, 0.1, 0.001]).
-        reg_fp: diag(Q2) (paper: [0.1, 0.1, 0.001]).
+    On two axes the feet alternate and a steady gait is period-two; an error
+    that is constant on one side and opposite on the other (in the policy's
+    lateral frame) is not an offset. With ``side_offset`` each stage also
+    regresses on the stance side s_n: rows [x̃_0, x̃̇_0, 1, s_n] → x̃̇_f and
+    [x̃̇_f^{n−1}, x̃̇_f^n, 1, s_n] → p̃^n, so α3 absorbs what is the same on
+    both sides and α4 s_n what alternates (a constant lateral COM offset in
+    the mirrored frame); the sagittal axis keeps the paper's rows (s_n = 0
+    there: measured, a side term there only adds noise, 2.5e-4 against
+    1.7e-4 m/s in 3D Case 2). Planning uses
+    s_n for α and s_{n+1} = −s_n for β. :attr:`alpha` and :attr:`beta` keep
+    the three coefficients of eqs. (13), (20); :attr:`side_terms` gives
+    [α4, β4].
+
+    Options: :class:`OnlineOptions` (``k_vel``, ``gain_vel``, ``reg_vel``,
+    ``k_fp``, ``gain_fp``, ``reg_fp``, ``side_offset``).
     """
 
     name = "online"
+    Options = OnlineOptions
 
-    def __init__(
-        self,
-        com_height=1.2,
-        step_time=0.5,
-        *,
-        n=1,
-        gravity=GRAVITY,
-        k_vel=2,
-        k_fp=6,
-        gain_vel=0.1,
-        gain_fp=0.1,
-        reg_vel=(0.1, 0.1, 0.001),
-        reg_fp=(0.1, 0.1, 0.001),
-    ):
-        super().__init__(com_height, step_time, n=n, gravity=gravity)
-        self.k_vel = positive_int("policy.k_vel", k_vel)
-        self.k_fp = positive_int("policy.k_fp", k_fp)
-        positive("policy.gain_vel", gain_vel)
-        positive("policy.gain_fp", gain_fp)
-        reg = np.stack(
-            [coefficient_weights("policy.reg_vel", reg_vel), coefficient_weights("policy.reg_fp", reg_fp)]
-        )  # (2, 3)
+    def _build(self):
+        o = self.options
+        self.k_vel, self.k_fp = o.k_vel, o.k_fp
         k = max(self.k_vel, self.k_fp)
         weights = np.zeros((2, k))
-        weights[_ALPHA, k - self.k_vel :] = step_weights(self.k_vel, gain_vel)
-        weights[_BETA, k - self.k_fp :] = step_weights(self.k_fp, gain_fp)
-        prior = np.stack([self.alpha0, self.beta0], axis=1)  # (n, 2, 3)
+        weights[_ALPHA, k - self.k_vel :] = step_weights(self.k_vel, o.gain_vel)
+        weights[_BETA, k - self.k_fp :] = step_weights(self.k_fp, o.gain_fp)
+        prior, reg = self._prior_and_reg(o.reg_vel, o.reg_fp)
         self.estimator = WindowedTikhonov(prior, weights, reg, min_rows=[self.k_vel, self.k_fp])
-        self._rows = np.ones((self.n, 2, 3))  # scratch: constant column stays 1
-        self._targets = np.empty((self.n, 2))
+        self._rows = np.ones((self.batch, 2, self.features))  # scratch: constant column stays 1
+        self._targets = np.empty((self.batch, 2))
 
-    def reset(self):
+    def _prior_and_reg(self, reg_vel, reg_fp):
+        """θ0 ``(n·d, 2, F)`` (α0, β0, and 0 for a side term) and diag(Q) ``(2, F)``."""
+        self.features = 4 if self.axes > 1 and getattr(self.options, "side_offset", False) else 3
+        prior = np.stack([self._alpha0, self._beta0], axis=1)  # (n·d, 2, 3)
+        reg = np.array([reg_vel, reg_fp])  # (2, 3)
+        if self.features == 4:
+            prior = np.concatenate([prior, np.zeros((self.batch, 2, 1))], axis=-1)
+            reg = np.concatenate([reg, reg[:, 2:3]], axis=-1)  # the side term weighs as the offset
+        return prior, reg
+
+    @property
+    def side_terms(self):
+        """[α4, β4] of the side-dependent offset, ``(n, d, 2)`` [m/s, m] (0 without one)."""
+        theta = self.estimator.theta
+        if self.features == 3:
+            return np.zeros((self.n, self.axes, 2))
+        return self._unfold(theta[:, :, 3].copy())
+
+    def _reset(self):
         self.estimator.reset()
 
-    @property
-    def alpha(self):
-        return self.estimator.theta[:, _ALPHA].copy()
+    def _alpha(self):
+        return self.estimator.theta[:, _ALPHA, :3].copy()
 
-    @property
-    def beta(self):
-        return self.estimator.theta[:, _BETA].copy()
+    def _beta(self):
+        return self.estimator.theta[:, _BETA, :3].copy()
 
     def regression_rows(self, record):
         """Both stages' regression rows and targets for one record, eqs. (14) and (21).
@@ -90,7 +148,7 @@ class OnlineEstimationPolicy(Policy):
         α: [x̃_0, x̃̇_0, 1] → x̃̇_f;  β: [x̃̇_f^{n−1}, x̃̇_f^n, 1] → p̃^n.
 
         Returns:
-            rows ``(n, 2, 3)`` and targets ``(n, 2)``, stage axis [α, β]; scratch
+            rows ``(n·d, 2, 3)`` and targets ``(n·d, 2)``, stage axis [α, β]; scratch
             arrays that the next call overwrites.
         """
         rows, targets = self._rows, self._targets
@@ -100,6 +158,8 @@ class OnlineEstimationPolicy(Policy):
         rows[:, _BETA, 0] = record.velocity_initial  # x̃̇_f^{n−1}, eq. (21)
         rows[:, _BETA, 1] = record.velocity_final
         targets[:, _BETA] = record.placement
+        if self.features == 4:
+            rows[:, :, 3] = record.stance_side[:, None]  # s_n, both stages
         return rows, targets
 
     def _observe(self, record, valid):
@@ -111,4 +171,12 @@ class OnlineEstimationPolicy(Policy):
         theta = self.estimator.theta
         alpha, beta = theta[:, _ALPHA], theta[:, _BETA]
         v_end = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
-        return beta[:, 0] * v_end + beta[:, 1] * vd + beta[:, 2]  # eq. (23)
+        if self.features == 4:  # s_n for step n, s_{n+1} = −s_n for the step being placed
+            v_end = v_end + alpha[:, 3] * self.plan_side
+            return (
+                beta[:, 0] * self.next_start(v_end)
+                + beta[:, 1] * vd
+                + beta[:, 2]
+                - beta[:, 3] * self.plan_side
+            )
+        return beta[:, 0] * self.next_start(v_end) + beta[:, 1] * vd + beta[:, 2]  # eq. (23)

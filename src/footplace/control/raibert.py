@@ -11,14 +11,16 @@ with the stance duration T and a hand-tuned gain k [s].
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from footplace._validate import finite
 from footplace.control.base import Policy
 from footplace.errors import ConfigError
-from footplace.models import GRAVITY, end_velocity
+from footplace.models import end_velocity
 
-__all__ = ["RaibertPolicy", "raibert_deadbeat_gain", "raibert_fixed_point"]
+__all__ = ["RaibertOptions", "RaibertPolicy", "raibert_deadbeat_gain", "raibert_fixed_point"]
 
 
 def _step_map_terms(step_time, t_c):
@@ -68,6 +70,24 @@ def raibert_fixed_point(target_velocity, gain, step_time, t_c):
     return k * s * target_velocity / (1 - c + np.asarray(step_time, dtype=float) * s / 2 + k * s)
 
 
+@dataclass(frozen=True)
+class RaibertOptions:
+    """Options of :class:`RaibertPolicy`.
+
+    Attributes:
+        gain: k [s], a number or one per walker; ``None``: the deadbeat gain.
+    """
+
+    gain: object = None
+
+    def __post_init__(self):
+        if self.gain is not None:
+            gain = finite("policy.gain", self.gain)
+            if gain.ndim > 1:
+                raise ConfigError("policy.gain", gain.tolist(), "must be a number or one per walker")
+            object.__setattr__(self, "gain", gain)
+
+
 class RaibertPolicy(Policy):
     """Raibert's heuristic p = v T/2 + k (v − ẋ_d), relative to the COM.
 
@@ -86,8 +106,7 @@ class RaibertPolicy(Policy):
     T = 0.5 s; see :func:`raibert_fixed_point`). In eq. (20) form it is
     β = [T/2 + k, −k, 0].
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
+    Options (:class:`RaibertOptions`):
         gain: k [s], scalar or ``(n,)``. Default ``None``: the deadbeat gain
             k = T_c coth τ_s − T/2 (:func:`raibert_deadbeat_gain`, 0.142 s at
             z_c = 1.2 m, T = 0.5 s), which settles in one step (it turns
@@ -97,30 +116,28 @@ class RaibertPolicy(Policy):
             z_c = 1.2 m, T = 0.5 s).
 
     Raises:
-        ConfigError: ``policy.gain`` not finite or destabilising.
+        ConfigError: ``policy.raibert.gain`` not finite or destabilising.
     """
 
     name = "raibert"
+    Options = RaibertOptions
 
-    def __init__(self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY, gain=None):
-        super().__init__(com_height, step_time, n=n, gravity=gravity)
-        deadbeat = raibert_deadbeat_gain(self.step_time, self.t_c)
+    def _build(self):
+        gain = self.options.gain
         if gain is None:
-            self.gain = deadbeat
-        else:
-            gain_arr = finite("policy.gain", gain)
-            if gain_arr.shape not in ((), (1,), (self.n,)):
-                raise ConfigError("policy.gain", gain, f"must be a scalar or shape ({self.n},)")
-            self.gain = np.broadcast_to(gain_arr, (self.n,)).copy()
-            c, s = _step_map_terms(self.step_time, self.t_c)
-            pole = c - (self.step_time / 2 + self.gain) * s
-            if np.any(np.abs(pole) >= 1):
-                raise ConfigError("policy.gain", gain, "makes the LIP step-to-step map unstable")
+            self.gain = raibert_deadbeat_gain(self.step_time, self.t_c)
+            return
+        if gain.shape not in ((), (1,), (self.n,)):
+            raise ConfigError("policy.gain", gain.tolist(), f"must be a scalar or shape ({self.n},)")
+        self.gain = np.repeat(np.broadcast_to(gain, (self.n,)), self.axes)  # (n·d,)
+        c, s = _step_map_terms(self.step_time, self.t_c)
+        pole = c - (self.step_time / 2 + self.gain) * s
+        if np.any(np.abs(pole) >= 1):
+            raise ConfigError("policy.gain", gain.tolist(), "makes the LIP step-to-step map unstable")
 
-    @property
-    def beta(self):
-        return np.stack([self.step_time / 2 + self.gain, -self.gain, np.zeros(self.n)], axis=-1)
+    def _beta(self):
+        return np.stack([self.step_time / 2 + self.gain, -self.gain, np.zeros(self.batch)], axis=-1)
 
     def _plan(self, x0, v0, vd):
-        v_end = end_velocity(x0, v0, self.step_time, self.t_c)  # eq. (2)
+        v_end = self.next_start(end_velocity(x0, v0, self.step_time, self.t_c))  # eq. (2)
         return v_end * self.step_time / 2 + self.gain * (v_end - vd)

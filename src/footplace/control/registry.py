@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
-
 from footplace.control.base import Policy
 from footplace.control.capture_point import CapturePointPolicy
 from footplace.control.hlip import HlipPolicy
@@ -36,6 +34,10 @@ POLICIES: dict[str, type[Policy]] = {
 def make_policy(method: str, **kwargs) -> Policy:
     """Construct the policy registered as ``method`` (see :data:`POLICIES`).
 
+    ``kwargs`` are :class:`~footplace.control.Policy` arguments (``robot``,
+    ``options``, ``n``, ``axes``) and fields of :class:`RobotKnowledge` or of
+    the policy's ``Options`` dataclass.
+
     Raises:
         UnknownNameError: unknown method, or an option the policy does not take.
     """
@@ -43,11 +45,4 @@ def make_policy(method: str, **kwargs) -> Policy:
         cls = POLICIES[method]
     except (KeyError, TypeError):
         raise UnknownNameError("method", method, sorted(POLICIES)) from None
-    params = inspect.signature(cls.__init__).parameters
-    known = [p for p in params if p != "self" and params[p].kind is not inspect.Parameter.VAR_KEYWORD]
-    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        for key in kwargs:
-            if key not in known:
-                raise UnknownNameError(f"option of policy {method!r}", key, known)
     return cls(**kwargs)
-

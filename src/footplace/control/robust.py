@@ -13,18 +13,44 @@ record.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from footplace._validate import positive, positive_int
-from footplace.control.variants import OnlineRlsPolicy
-from footplace.models import GRAVITY
+from footplace.control.variants import OnlineRlsPolicy, RlsOptions
 
-__all__ = ["OnlineRobustPolicy"]
+__all__ = ["OnlineRobustPolicy", "RobustOptions"]
 
 MAD_TO_SIGMA = 1.4826
 """σ of a zero-mean normal variable per unit of its median |r|: 1 / Φ⁻¹(3/4) [–]."""
 
 _ALPHA, _BETA = 0, 1  # stage axis, as in OnlineEstimationPolicy
+
+
+@dataclass(frozen=True)
+class RobustOptions(RlsOptions):
+    """Options of :class:`OnlineRobustPolicy`: :class:`RlsOptions` plus the gate.
+
+    Attributes:
+        gate_sigmas: k [–].
+        gate_floor: γ_min [m/s].
+        max_rejections: m, consecutive rejections after which records are
+            accepted again.
+        scale_window: records in the running scale, and the warm-up.
+    """
+
+    gate_sigmas: float = 4.0
+    gate_floor: float = 0.05
+    max_rejections: int = 3
+    scale_window: int = 8
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "gate_sigmas", float(positive("policy.gate_sigmas", self.gate_sigmas)))
+        object.__setattr__(self, "gate_floor", float(positive("policy.gate_floor", self.gate_floor)))
+        object.__setattr__(self, "max_rejections", positive_int("policy.max_rejections", self.max_rejections))
+        object.__setattr__(self, "scale_window", positive_int("policy.scale_window", self.scale_window))
 
 
 class OnlineRobustPolicy(OnlineRlsPolicy):
@@ -101,93 +127,52 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
     * ``scale_window`` = 8 records, enough for a median that ignores two
       outliers and a warm-up shorter than the 5 s before the first push.
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
-        forgetting, window, gain, reg_vel, reg_fp, filter_time_constant,
-            filter_sample_time: see :class:`OnlineRlsPolicy` (the runner
-            passes the robot's own filter τ_f, as to ``online_lag``).
-        gate_sigmas: k [–].
-        gate_floor: γ_min [m/s].
-        max_rejections: m, consecutive rejections after which records are
-            accepted again.
-        scale_window: records in the running scale, and the warm-up.
+    Options: :class:`RobustOptions`; the robot's filter τ_f from its
+    knowledge, as for ``online_lag``.
 
     Attributes:
-        rejections: consecutive rejected records per walker, ``(n,)``.
-        rejected: whether each walker's last valid record was rejected, ``(n,)``.
-
-    Raises:
-        ConfigError: one of the fields above is invalid.
+        rejections: consecutive rejected records per folded entry, ``(n·d,)``.
+        rejected: whether each entry's last valid record was rejected, ``(n·d,)``.
     """
 
     name = "online_robust"
-    knows_sensor_filter = True
+    Options = RobustOptions
+    corrects_filter_lag = True
 
-    def __init__(
-        self,
-        com_height=1.2,
-        step_time=0.5,
-        *,
-        n=1,
-        gravity=GRAVITY,
-        forgetting=0.8,
-        window=40,
-        gain=0.6,
-        reg_vel=(0.1, 0.1, 0.001),
-        reg_fp=(0.1, 0.1, 0.001),
-        filter_time_constant=None,
-        filter_sample_time=0.001,
-        gate_sigmas=4.0,
-        gate_floor=0.05,
-        max_rejections=3,
-        scale_window=8,
-    ):
-        super().__init__(
-            com_height,
-            step_time,
-            n=n,
-            gravity=gravity,
-            forgetting=forgetting,
-            window=window,
-            gain=gain,
-            reg_vel=reg_vel,
-            reg_fp=reg_fp,
-            filter_time_constant=filter_time_constant,
-            filter_sample_time=filter_sample_time,
-        )
-        self.gate_sigmas = float(positive("policy.gate_sigmas", gate_sigmas))
-        self.gate_floor = float(positive("policy.gate_floor", gate_floor))
-        self.max_rejections = positive_int("policy.max_rejections", max_rejections)
-        self.scale_window = positive_int("policy.scale_window", scale_window)
+    def _build(self):
+        super()._build()
+        o = self.options
+        self.gate_sigmas, self.gate_floor = o.gate_sigmas, o.gate_floor
+        self.max_rejections, self.scale_window = o.max_rejections, o.scale_window
         # stage residual per m/s of end velocity: 1 for α, |∂p/∂x̃̇_f| = T_c csch τ_s for β
-        self._per_velocity = np.stack([np.ones(self.n), np.abs(self.beta0[:, 1])], axis=-1)  # (n, 2)
-        self._scale_window = np.zeros((self.n, 2, self.scale_window))  # min(|r|, γ), newest last [m/s]
-        self._scale_count = np.zeros(self.n, dtype=np.int64)
-        self.rejections = np.zeros(self.n, dtype=np.int64)
-        self.rejected = np.zeros(self.n, dtype=bool)
+        self._per_velocity = np.stack([np.ones(self.batch), np.abs(self._beta0[:, 1])], axis=-1)  # (n·d, 2)
+        self._scale_window = np.zeros((self.batch, 2, self.scale_window))  # min(|r|, γ), newest last [m/s]
+        self._scale_count = np.zeros(self.batch, dtype=np.int64)
+        self.rejections = np.zeros(self.batch, dtype=np.int64)
+        self.rejected = np.zeros(self.batch, dtype=bool)
 
-    def reset(self):
-        super().reset()
+    def _reset(self):
+        super()._reset()
         self._scale_window[...] = 0.0
         self._scale_count[...] = 0
         self.rejections[...] = 0
         self.rejected[...] = False
 
     def innovations(self, record):
-        """|r_α|, |r_β| of ``record`` under the current estimate, ``(n, 2)`` [m/s]."""
+        """|r_α|, |r_β| of a folded ``record`` under the current estimate, ``(n·d, 2)`` [m/s]."""
         rows, targets = self.regression_rows(record)  # (n, 2, 3), (n, 2)
         residual = targets - np.sum(rows * self.estimator.theta, axis=-1)  # [r_α, r_β]
         return np.abs(residual) / self._per_velocity
 
     def gate(self):
-        """Current gates γ_α, γ_β per walker, ``(n, 2)`` [m/s]; inf where not yet armed."""
+        """Current gates γ_α, γ_β per folded entry, ``(n·d, 2)`` [m/s]; inf where not yet armed."""
         sigma = MAD_TO_SIGMA * np.median(self._scale_window, axis=-1)  # (n, 2)
         gate = np.maximum(self.gate_sigmas * sigma, self.gate_floor)
         armed = self._scale_count >= self.scale_window
         return np.where(armed[:, None], gate, np.inf)
 
     def _observe(self, record, valid):
-        present = np.ones(self.n, dtype=bool) if valid is None else valid
+        present = np.ones(self.batch, dtype=bool) if valid is None else valid
         with np.errstate(invalid="ignore"):  # a missing entry may hold a non-finite value
             innovation = self.innovations(record)  # (n, 2)
         innovation = np.where(present[:, None], innovation, 0.0)

@@ -13,17 +13,55 @@ one thing each:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from footplace._validate import non_negative, positive, positive_int
+from footplace._validate import coefficient_weights, positive, positive_int
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov
-from footplace.models import GRAVITY, lowpass_gain
+from footplace.models import lowpass_gain
 
-__all__ = ["OnlineRlsPolicy", "OnlineLagPolicy", "lowpass_lip_gain"]
+__all__ = ["OnlineRlsPolicy", "OnlineLagPolicy", "RlsOptions", "lowpass_lip_gain"]
+
+
+@dataclass(frozen=True)
+class RlsOptions:
+    """Options of :class:`OnlineRlsPolicy` (and its lag-aware and robust variants).
+
+    Attributes:
+        forgetting: λ per step, 0 < λ ≤ 1 (default 0.8: a row's weight halves
+            in 3.1 steps; a memory 1/(1 − λ) = 5 steps, close to the paper's
+            6-step window).
+        window: K, rows kept (default 40, so λ^K = 1.3e-4).
+        gain: G, weight of the newest row [–] (default 0.6, the weight the
+            paper's P2 gives its newest row).
+        reg_vel, reg_fp: diag(Q1), diag(Q2) (the paper's [0.1, 0.1, 0.001]).
+        side_offset: the stance-side offset of
+            :class:`~footplace.control.online.OnlineOptions` (two axes only).
+    """
+
+    forgetting: float = 0.8
+    window: int = 40
+    gain: float = 0.6
+    reg_vel: tuple = (0.1, 0.1, 0.001)
+    reg_fp: tuple = (0.1, 0.1, 0.001)
+    side_offset: bool = True
+
+    def __post_init__(self):
+        if not isinstance(self.side_offset, bool):
+            raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
+        object.__setattr__(self, "window", positive_int("policy.window", self.window))
+        forgetting = float(positive("policy.forgetting", self.forgetting))
+        if forgetting > 1:
+            raise ConfigError("policy.forgetting", self.forgetting, "must be <= 1")
+        object.__setattr__(self, "forgetting", forgetting)
+        object.__setattr__(self, "gain", float(positive("policy.gain", self.gain)))
+        for name in ("reg_vel", "reg_fp"):
+            weights = coefficient_weights(f"policy.{name}", getattr(self, name))
+            object.__setattr__(self, name, tuple(float(w) for w in weights))
 
 
 class OnlineRlsPolicy(OnlineEstimationPolicy):
@@ -53,75 +91,32 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
     stops exciting it (rank-deficient data); keeping Q constant in the cost
     avoids that: the normal matrix is never below Q.
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
-        forgetting: λ per step, 0 < λ ≤ 1 (default 0.8: a row's weight halves
-            in 3.1 steps; a memory 1/(1 − λ) = 5 steps, close to the paper's
-            6-step window).
-        window: K, rows kept (default 40, so λ^K = 1.3e-4).
-        gain: G, weight of the newest row [–] (default 0.6, the weight the
-            paper's P2 gives its newest row).
-        reg_vel, reg_fp: diag(Q1), diag(Q2) (the paper's [0.1, 0.1, 0.001]).
-        filter_time_constant: τ_f of the robot's velocity filter [s], scalar
-            or ``(n,)``; default ``None``: the class's
-            :attr:`default_filter_time_constant` (0 here: no correction).
-        filter_sample_time: T_s of that filter [s] (default 0.001 s).
-
-    Raises:
-        ConfigError: ``policy.forgetting``, ``policy.window``, ``policy.gain``,
-            a regularisation or a filter field invalid.
+    Options: :class:`RlsOptions`. The filter τ_f and T_s come from the
+    robot's knowledge (:class:`~footplace.control.RobotKnowledge`); this
+    class ignores them (:attr:`corrects_filter_lag` is False), the lag-aware
+    subclasses use them.
     """
 
     name = "online_rls"
-    default_filter_time_constant: ClassVar[float] = 0.0
-    """τ_f [s] used when the constructor is given ``None``."""
+    Options = RlsOptions
+    corrects_filter_lag: ClassVar[bool] = False
+    """True for a policy that aims at g ẋ_d with the robot's own filter lag g."""
 
-    def __init__(
-        self,
-        com_height=1.2,
-        step_time=0.5,
-        *,
-        n=1,
-        gravity=GRAVITY,
-        forgetting=0.8,
-        window=40,
-        gain=0.6,
-        reg_vel=(0.1, 0.1, 0.001),
-        reg_fp=(0.1, 0.1, 0.001),
-        filter_time_constant=None,
-        filter_sample_time=0.001,
-    ):
-        window = positive_int("policy.window", window)
-        super().__init__(
-            com_height,
-            step_time,
-            n=n,
-            gravity=gravity,
-            k_vel=window,
-            k_fp=window,
-            reg_vel=reg_vel,
-            reg_fp=reg_fp,
-        )
-        self.forgetting = float(positive("policy.forgetting", forgetting))
-        if self.forgetting > 1:
-            raise ConfigError("policy.forgetting", forgetting, "must be <= 1")
-        self.gain = float(positive("policy.gain", gain))
-        weights = self.gain * self.forgetting ** np.arange(window - 1, -1, -1.0)  # newest last, (K,)
-        paper = self.estimator  # same prior and Q, other weights
-        self.estimator = WindowedTikhonov(paper.prior, weights, paper.reg, min_rows=1)
-
-        if filter_time_constant is None:
-            filter_time_constant = self.default_filter_time_constant
-        tau_f = non_negative("policy.filter_time_constant", filter_time_constant)
-        if tau_f.shape not in ((), (1,), (self.n,)):
-            raise ConfigError(
-                "policy.filter_time_constant", filter_time_constant, f"must be a scalar or shape ({self.n},)"
-            )
-        self.filter_time_constant = np.broadcast_to(tau_f, (self.n,)).copy()
-        self.filter_sample_time = float(positive("policy.filter_sample_time", filter_sample_time))
+    def _build(self):
+        o = self.options
+        prior, reg = self._prior_and_reg(o.reg_vel, o.reg_fp)
+        self.k_vel = self.k_fp = o.window
+        self.forgetting, self.gain = o.forgetting, o.gain
+        weights = self.gain * self.forgetting ** np.arange(o.window - 1, -1, -1.0)  # newest last, (K,)
+        self.estimator = WindowedTikhonov(prior, weights, reg, min_rows=1)
+        self._rows = np.ones((self.batch, 2, self.features))  # scratch: constant column stays 1
+        self._targets = np.empty((self.batch, 2))
+        tau_f = np.repeat(self.robot.per_walker("filter_time_constant", self.n), self.axes)
+        self.filter_time_constant = tau_f if self.corrects_filter_lag else np.zeros(self.batch)
+        self.filter_sample_time = self.robot.filter_sample_time
         self.target_gain = lowpass_lip_gain(
             self.filter_time_constant, self.filter_sample_time, self.step_time, self.t_c
-        )  # g, (n,)
+        )  # g, (n·d,)
 
     def _plan(self, x0, v0, vd):
         return super()._plan(x0, v0, self.target_gain * vd)
@@ -177,12 +172,10 @@ class OnlineLagPolicy(OnlineRlsPolicy):
     4e-4 m/s for the 10% error of Case 3). τ_f = 0 gives g = 1, the
     :class:`OnlineRlsPolicy`.
 
-    Same arguments as :class:`OnlineRlsPolicy`; ``filter_time_constant``
-    defaults to 0.0062 s, the filter of the paper's Cases 2–4 — pass the
-    robot's own (0 for an unfiltered sensor), and ``filter_sample_time``
-    (default 0.001 s) its sample period.
+    Same options as :class:`OnlineRlsPolicy`; τ_f and T_s are the robot's
+    (``RobotKnowledge.filter_time_constant``, ``filter_sample_time``; the
+    default knowledge, τ_f = 0, makes it :class:`OnlineRlsPolicy`).
     """
 
     name = "online_lag"
-    knows_sensor_filter = True
-    default_filter_time_constant = 0.0062
+    corrects_filter_lag = True

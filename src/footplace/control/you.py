@@ -14,14 +14,41 @@ nearly collinear and their estimates fluctuate.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from footplace._validate import coefficient_weights, positive, positive_int
+from footplace._validate import positive_int
 from footplace.control.base import Policy
+from footplace.control.online import VelocityMapOptions
 from footplace.estimation import WindowedTikhonov, step_weights
-from footplace.models import GRAVITY, end_velocity
+from footplace.models import end_velocity
 
-__all__ = ["YouRegressionPolicy", "YouWithVelocityMapPolicy"]
+__all__ = ["YouAlphaOptions", "YouOptions", "YouRegressionPolicy", "YouWithVelocityMapPolicy"]
+
+
+@dataclass(frozen=True)
+class YouOptions:
+    """Options of :class:`YouRegressionPolicy`.
+
+    Attributes:
+        k: window length in steps (default 6, the paper's k_fp "inspired by
+            You's work").
+    """
+
+    k: int = 6
+
+    def __post_init__(self):
+        object.__setattr__(self, "k", positive_int("policy.k", self.k))
+
+
+@dataclass(frozen=True)
+class YouAlphaOptions(VelocityMapOptions, YouOptions):
+    """Options of :class:`YouWithVelocityMapPolicy`: ``k`` and the α stage's."""
+
+    def __post_init__(self):
+        YouOptions.__post_init__(self)
+        VelocityMapOptions.__post_init__(self)
 
 
 class YouRegressionPolicy(Policy):
@@ -52,35 +79,31 @@ class YouRegressionPolicy(Policy):
     :attr:`coefficients` gives c; :attr:`beta` the equivalent eq. (20) form
     β = [c1 + c2, −c2, c3].
 
-    Args:
-        com_height, step_time, n, gravity: see :class:`Policy`.
-        k: window length in steps (default 6, the paper's k_fp "inspired by
-            You's work").
+    Options: :class:`YouOptions`.
 
     Raises:
-        ConfigError: ``policy.k`` not an integer ≥ 1.
+        ConfigError: ``policy.you.k`` not an integer ≥ 1.
     """
 
     name = "you"
+    Options = YouOptions
 
-    def __init__(self, com_height=1.2, step_time=0.5, *, n=1, gravity=GRAVITY, k=6):
-        super().__init__(com_height, step_time, n=n, gravity=gravity)
-        self.k = positive_int("policy.k", k)
-        b1, b2 = self.beta0[:, 0], self.beta0[:, 1]
-        prior = np.stack([b1 + b2, -b2, np.zeros(self.n)], axis=-1)  # c0, (n, 3)
+    def _build(self):
+        self.k = self.options.k
+        b1, b2 = self._beta0[:, 0], self._beta0[:, 1]
+        prior = np.stack([b1 + b2, -b2, np.zeros(self.batch)], axis=-1)  # c0, (n·d, 3)
         self.estimator = WindowedTikhonov(prior, np.ones(self.k), np.zeros(3))
-        self._row = np.ones((self.n, 3))  # scratch: constant column stays 1
+        self._row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def reset(self):
+    def _reset(self):
         self.estimator.reset()
 
     @property
     def coefficients(self):
-        """Current [c1, c2, c3], ``(n, 3)`` [s, s, m]."""
-        return self.estimator.theta.copy()
+        """Current [c1, c2, c3], ``(n, d, 3)`` [s, s, m]."""
+        return self._unfold(self.estimator.theta.copy())
 
-    @property
-    def beta(self):
+    def _beta(self):
         c = self.estimator.theta
         return np.stack([c[:, 0] + c[:, 1], -c[:, 1], c[:, 2]], axis=-1)
 
@@ -95,7 +118,7 @@ class YouRegressionPolicy(Policy):
 
     def _plan(self, x0, v0, vd):
         c = self.estimator.theta
-        v_end = self._predict_end_velocity(x0, v0)
+        v_end = self.next_start(self._predict_end_velocity(x0, v0))
         return c[:, 0] * v_end + c[:, 1] * (v_end - vd) + c[:, 2]
 
 
@@ -111,40 +134,27 @@ class YouWithVelocityMapPolicy(YouRegressionPolicy):
     method, its gain over You et al. comes from the velocity map, not from
     the decoupled form of the placement map.
 
-    Args:
-        com_height, step_time, n, gravity, k: see :class:`YouRegressionPolicy`.
-        k_vel, gain_vel, reg_vel: the α stage, as in
-            :class:`~footplace.control.online.OnlineEstimationPolicy`
-            (paper: 2, 0.1, [0.1, 0.1, 0.001]).
+    Options: :class:`YouAlphaOptions` (``k``; ``k_vel``, ``gain_vel``,
+    ``reg_vel`` of the α stage, as in
+    :class:`~footplace.control.online.OnlineEstimationPolicy`; paper: 2, 0.1,
+    [0.1, 0.1, 0.001]).
     """
 
     name = "you_alpha"
+    Options = YouAlphaOptions
 
-    def __init__(
-        self,
-        com_height=1.2,
-        step_time=0.5,
-        *,
-        n=1,
-        gravity=GRAVITY,
-        k=6,
-        k_vel=2,
-        gain_vel=0.1,
-        reg_vel=(0.1, 0.1, 0.001),
-    ):
-        super().__init__(com_height, step_time, n=n, gravity=gravity, k=k)
-        k_vel = positive_int("policy.k_vel", k_vel)
-        weights = step_weights(k_vel, float(positive("policy.gain_vel", gain_vel)))
-        reg = coefficient_weights("policy.reg_vel", reg_vel)
-        self.velocity_map = WindowedTikhonov(self.alpha0, weights, reg)
-        self._alpha_row = np.ones((self.n, 3))  # scratch: constant column stays 1
+    def _build(self):
+        super()._build()
+        o = self.options
+        weights = step_weights(o.k_vel, o.gain_vel)
+        self.velocity_map = WindowedTikhonov(self._alpha0, weights, np.array(o.reg_vel))
+        self._alpha_row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def reset(self):
-        super().reset()
+    def _reset(self):
+        super()._reset()
         self.velocity_map.reset()
 
-    @property
-    def alpha(self):
+    def _alpha(self):
         return self.velocity_map.theta.copy()
 
     def _observe(self, record, valid):

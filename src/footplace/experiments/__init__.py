@@ -2,7 +2,7 @@
 
 from footplace.experiments.calibrate import Calibration, calibrate_lowpass
 from footplace.experiments.metrics import Metrics, evaluate, settle_time
-from footplace.experiments.runner import Batch, build_batch, simulate, stream_seed
+from footplace.experiments.runner import Batch, build_batch, robot_knowledge, run_batch, simulate, stream_seed
 from footplace.experiments.scenario import (
     CommandSpec,
     DisturbanceSpec,
@@ -15,8 +15,12 @@ from footplace.experiments.scenario import (
     parse_override,
 )
 from footplace.experiments.table import CASES, METHODS, PAPER, TableOne, run_table_one
+from footplace.experiments.table3d import CASES_3D, Table3D, run_table_3d
 
 __all__ = [
+    "CASES_3D",
+    "Table3D",
+    "run_table_3d",
     "CASES",
     "METHODS",
     "PAPER",
@@ -31,6 +35,8 @@ __all__ = [
     "TableOne",
     "WalkerSpec",
     "build_batch",
+    "robot_knowledge",
+    "run_batch",
     "calibrate_lowpass",
     "evaluate",
     "list_scenarios",

@@ -1,8 +1,11 @@
 """Metrics of a run, per walker, from its :class:`~footplace.sim.StepLog`.
 
 All velocity errors are on the end-of-step velocity ẋ_f, the quantity the
-policy controls (Sec. IV). Undefined values (a walker that fell, a time that
-never came) are NaN in the arrays and ``null`` in JSON.
+policy controls (Sec. IV). On two axes the unsuffixed errors use the
+horizontal norm |ẋ_f − ẋ_d| (on one axis: the sagittal |ẋ_f − ẋ_d|, as in
+the first releases) and ``_x``/``_y`` fields give each axis. Undefined values
+(a walker that fell, a time that never came, a lateral field of a sagittal
+run) are NaN in the arrays and ``null`` in JSON.
 """
 
 from __future__ import annotations
@@ -39,6 +42,12 @@ class Metrics:
             0 without events, NaN if it never recovered.
         max_placement: largest |planned placement| of the run [m].
         fell: the walker fell (or was frozen for a non-finite placement).
+        sse_true_x, sse_true_y: :attr:`sse_true` of the sagittal and lateral axis [m/s].
+        sse_measured_x, sse_measured_y: :attr:`sse_measured` per axis [m/s].
+        step_width_error: mean |w − w_cmd| over the last 10 steps of the
+            realized step width w = s_n (y_n − y_{n+1} + v̄_y T) (footholds y in
+            the step frame, s_n the stance side, v̄_y the mean lateral target)
+            against the commanded one [m]; NaN for a sagittal run.
     """
 
     sse_true: np.ndarray
@@ -49,6 +58,11 @@ class Metrics:
     recovery_time: np.ndarray
     max_placement: np.ndarray
     fell: np.ndarray
+    sse_true_x: np.ndarray
+    sse_true_y: np.ndarray
+    sse_measured_x: np.ndarray
+    sse_measured_y: np.ndarray
+    step_width_error: np.ndarray
 
     def row(self, i: int) -> dict:
         """Walker ``i`` as a JSON-ready dict (NaN → None)."""
@@ -78,27 +92,43 @@ def settle_time(error, time_end, start=0, stop=None, tolerance=TOLERANCE):
     return np.where(found, time_end[start:stop][first], np.nan)
 
 
-def evaluate(log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=TOLERANCE) -> Metrics:
+def _norm(error):
+    """Horizontal |error| over the trailing axis: ``(..., d)`` → ``(...)`` (|e| itself for d = 1)."""
+    return np.abs(error[..., 0]) if error.shape[-1] == 1 else np.sqrt(np.sum(error**2, axis=-1))
+
+
+def evaluate(
+    log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=TOLERANCE, step_width=None
+) -> Metrics:
     """Compute :class:`Metrics` for every walker of ``log``.
 
     Args:
         log: the run.
         events: optional ``(n, k)`` event times [s] (pushes; inf pads);
             command changes are found from the target schedule itself.
+        step_width: commanded step width per walker ``(n,)`` [m] (3D runs).
     """
-    err_true = log.velocity_final - log.target_velocity  # (steps, n)
+    err_true = log.velocity_final - log.target_velocity  # (steps, n, d)
     err_meas = log.measured_velocity_final - log.target_velocity
     tail = slice(-steady_steps, None)
     fell = log.fallen
     nan_if_fell = np.where(fell, np.nan, 1.0)
-    sse_true = np.mean(np.abs(err_true[tail]), axis=0) * nan_if_fell
-    sse_meas = np.mean(np.abs(err_meas[tail]), axis=0) * nan_if_fell
-    placement_error = (
-        np.mean(np.abs(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
-    )
-    convergence = settle_time(err_true, log.time_end, tolerance=tolerance) * nan_if_fell
-    rms = np.sqrt(np.mean(err_true**2, axis=0)) * nan_if_fell
-    recovery = _recovery(log, err_true, events, tolerance) * nan_if_fell
+    steps, n, d = err_true.shape
+    sse_axes_true = np.mean(np.abs(err_true[tail]), axis=0) * nan_if_fell[:, None]  # (n, d)
+    sse_axes_meas = np.mean(np.abs(err_meas[tail]), axis=0) * nan_if_fell[:, None]
+    sse_true = np.mean(_norm(err_true[tail]), axis=0) * nan_if_fell
+    sse_meas = np.mean(_norm(err_meas[tail]), axis=0) * nan_if_fell
+    if log.placement_ideal is None:
+        placement_error = np.full(n, np.nan)
+    else:
+        placement_error = (
+            np.mean(_norm(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
+        )
+    norm_true = _norm(err_true)  # (steps, n)
+    convergence = settle_time(norm_true, log.time_end, tolerance=tolerance) * nan_if_fell
+    rms = np.sqrt(np.mean(np.sum(err_true**2, axis=-1), axis=0)) * nan_if_fell
+    recovery = _recovery(log, norm_true, events, tolerance) * nan_if_fell
+    lateral = np.full(n, np.nan)
     return Metrics(
         sse_true=sse_true,
         sse_measured=sse_meas,
@@ -106,9 +136,37 @@ def evaluate(log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=
         placement_error=placement_error,
         rms_velocity_error=rms,
         recovery_time=recovery,
-        max_placement=np.max(np.abs(log.placement), axis=0),
+        max_placement=np.max(_norm(log.placement), axis=0),
         fell=fell,
+        sse_true_x=sse_axes_true[:, 0],
+        sse_true_y=sse_axes_true[:, 1] if d > 1 else lateral,
+        sse_measured_x=sse_axes_meas[:, 0],
+        sse_measured_y=sse_axes_meas[:, 1] if d > 1 else lateral,
+        step_width_error=_step_width_error(log, step_width, steady_steps) * nan_if_fell if d > 1 else lateral,
     )
+
+
+def step_widths(log: StepLog) -> np.ndarray:
+    """Realized step widths w_n = s_n (y_n − y_{n+1} + v̄_y T), ``(steps − 1, n)`` [m].
+
+    y: footholds in the frame of step n (heading ψ_n); v̄_y: the mean of the
+    lateral targets of steps n and n+1 (the commanded mean lateral velocity).
+    """
+    feet = log.stance_foot  # (steps, n, 2), world
+    delta = feet[1:] - feet[:-1]  # (steps − 1, n, 2)
+    c, s = np.cos(log.heading[:-1])[:, None], np.sin(log.heading[:-1])[:, None]
+    lateral = -s * delta[..., 0] + c * delta[..., 1]  # Rᵀ(ψ_n) Δ, y component
+    mean_vy = (log.target_velocity[1:, :, 1] + log.target_velocity[:-1, :, 1]) / 2
+    step_time = log.time_end[0]
+    return log.stance_side[:-1] * (-lateral + mean_vy * step_time)
+
+
+def _step_width_error(log, step_width, steady_steps):
+    n = log.velocity_final.shape[1]
+    if step_width is None or log.velocity_final.shape[0] < 2:
+        return np.full(n, np.nan)
+    widths = step_widths(log)[-steady_steps:]
+    return np.mean(np.abs(widths - np.broadcast_to(step_width, (n,))), axis=0)
 
 
 def _recovery(log, err_true, events, tolerance):
@@ -121,7 +179,8 @@ def _recovery(log, err_true, events, tolerance):
     steps, n = err_true.shape
     step_time = log.time_end[0]
     changed = np.zeros((steps, n), bool)
-    changed[1:] = log.target_velocity[1:] != log.target_velocity[:-1]
+    target = log.target_velocity[..., 0]  # the sagittal command (the lateral target alternates by design)
+    changed[1:] = target[1:] != target[:-1]
     settles = changed & ~np.roll(np.append(changed, np.zeros((1, n), bool), axis=0), -1, axis=0)[:steps]
     worst = np.zeros(n)
     for i in range(n):

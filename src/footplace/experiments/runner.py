@@ -14,14 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace.control import POLICIES, Policy, make_policy
+from footplace.control import Policy, RobotKnowledge, make_policy
 from footplace.errors import ConfigError
-from footplace.experiments.scenario import Scenario
-from footplace.models import gait_rms, time_constant
+from footplace.experiments.scenario import Scenario, per_axis
+from footplace.models import gait_rms, lateral_gait_rms, lateral_target_velocity, time_constant
 from footplace.sensing import SensorChain, noise_std_for_snr
-from footplace.sim import SagittalWalker, StepLog
+from footplace.sim import LipWalker, StepLog, run_episode
 
-__all__ = ["Batch", "build_batch", "run_batch", "simulate", "stream_seed"]
+__all__ = ["Batch", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
 
 # independent random streams of one walker, keyed by (seed, stream)
 NOISE, PUSHES, LOSSES = 0, 1, 2
@@ -37,23 +37,43 @@ class Batch:
     """Everything needed to run a batch; see :func:`build_batch`.
 
     Attributes:
-        walker, policy: the simulator and the policy (batch size n).
+        backend: the simulator (a :class:`~footplace.sim.Backend`, batch size n).
+        sensor: the sensor chain on the backend's signal.
+        policy: the policy (batch size n, the backend's axes).
+        robot: what every policy of this batch was told (:class:`RobotKnowledge`).
         steps: steps to run.
-        targets: ``(steps + 1, n)`` target velocities [m/s].
-        pushes: ``{tick: Δẋ (n,)}`` [m/s].
+        targets: ``(steps + 1, n, d)`` target velocities [m/s], step frame.
         lost_records: ``(steps, n)`` booleans.
         push_times: ``(n, max push_count)`` sorted push times [s], padded with inf.
         seeds: ``(n,)`` walker seeds.
+        yaw_rate: commanded turning rate [rad/s].
+        step_width: ``(n,)`` commanded step widths [m].
+        replan_period, replan_lead: re-planning within a step [s] (0: off).
     """
 
-    walker: SagittalWalker
+    backend: LipWalker
+    sensor: SensorChain
     policy: Policy
+    robot: RobotKnowledge
     steps: int
     targets: np.ndarray
-    pushes: dict
     lost_records: np.ndarray
     push_times: np.ndarray
     seeds: np.ndarray
+    yaw_rate: float = 0.0
+    step_width: np.ndarray | None = None
+    replan_period: float = 0.0
+    replan_lead: float = 0.0
+
+    @property
+    def walker(self):
+        """The backend (the name of the first releases)."""
+        return self.backend
+
+    @property
+    def pushes(self) -> dict:
+        """``{tick: Δẋ (n, d)}`` [m/s] of the LIP backend."""
+        return {tick: dv.T for tick, dv in self.backend.pushes.items()}
 
 
 def _shared(scenarios, getter, field):
@@ -63,8 +83,55 @@ def _shared(scenarios, getter, field):
     return values.pop()
 
 
+def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
+    """What the robots of ``scenarios`` know about themselves, one entry per walker.
+
+    The model COM height, the step time and the design values of the robot's
+    own estimator filter: its time constant is ``model.filter_time_constant``
+    where a scenario sets it (a wrong belief), else the sensor's own
+    ``sensor.lowpass_time_constant`` (a robot knows its own filter). Every
+    policy of a batch gets this same object.
+    """
+    scenarios = list(scenarios)
+    step_time = _shared(scenarios, lambda s: s.walker.step_time, "walker.step_time")
+    dt = _shared(scenarios, lambda s: s.walker.dt, "walker.dt")
+    sample_time = _shared(scenarios, lambda s: s.sensor.sample_time or dt, "sensor.sample_time")
+
+    def col(getter):
+        return np.array([getter(s) for s in scenarios], dtype=float)
+
+    return RobotKnowledge(
+        com_height=col(lambda s: s.model.com_height),
+        step_time=step_time,
+        filter_time_constant=col(
+            lambda s: (
+                s.sensor.lowpass_time_constant
+                if s.model.filter_time_constant is None
+                else s.model.filter_time_constant
+            )
+        ),
+        filter_sample_time=sample_time,
+    )
+
+
+def _targets(scenarios, steps, step_time, axes, model_t_c):
+    """``(steps + 1, n, d)`` end-of-step targets: the command, plus the lateral sway of the orbit."""
+    time_end = (np.arange(steps + 1) + 1) * step_time  # end of step i, for i = 0..steps
+    targets = np.stack(
+        [s.command.targets(time_end, s.walker.target_velocity, axes) for s in scenarios], axis=1
+    )  # (steps + 1, n, d)
+    if axes == 1:
+        return targets
+    side = np.array([s.walker.initial_stance_side for s in scenarios], dtype=float)
+    sides = side * (-1.0) ** np.arange(steps + 1)[:, None]  # stance side of step i, (steps + 1, n)
+    width = np.array([s.walker.step_width for s in scenarios], dtype=float)
+    targets = np.array(targets)
+    targets[..., 1] = lateral_target_velocity(targets[..., 1], width, sides, step_time, model_t_c)
+    return targets
+
+
 def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, policy_options=None) -> Batch:
-    """Assemble walker, sensor chain, policy and disturbances for ``scenarios``.
+    """Assemble backend, sensor chain, policy and disturbances for ``scenarios``.
 
     Args:
         scenarios: one per walker.
@@ -80,61 +147,92 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
     seeds = np.array([s.seed for s in scenarios] if seeds is None else seeds, dtype=np.int64)
     if seeds.shape != (n,):
         raise ConfigError("seeds", seeds.tolist(), f"need one per walker ({n})")
+    backend_name = _shared(scenarios, lambda s: s.walker.backend, "walker.backend")
+    axes = _shared(scenarios, lambda s: s.walker.axes, "walker.axes")
     step_time = _shared(scenarios, lambda s: s.walker.step_time, "walker.step_time")
     dt = _shared(scenarios, lambda s: s.walker.dt, "walker.dt")
     steps = _shared(scenarios, lambda s: s.walker.steps, "walker.steps")
     sample_time = _shared(scenarios, lambda s: s.sensor.sample_time or dt, "sensor.sample_time")
+    yaw_rate = _shared(scenarios, lambda s: s.walker.yaw_rate, "walker.yaw_rate")
+    if backend_name != "lip":
+        raise ConfigError("walker.backend", backend_name, "is not available in this build yet (use 'lip')")
 
     def col(getter):
         return np.array([getter(s) for s in scenarios], dtype=float)
 
+    def vec(getter):  # (n, d)
+        return np.array([per_axis(getter(s), axes) for s in scenarios], dtype=float)
+
     true_height = col(lambda s: s.walker.com_height)
-    rms = np.array(gait_rms(col(lambda s: s.walker.target_velocity), step_time, time_constant(true_height)))
+    true_t_c = time_constant(true_height)
+    mean_target = vec(lambda s: s.walker.target_velocity)  # (n, d)
+    rms = np.array(gait_rms(mean_target[:, 0], step_time, true_t_c))  # (2, n)
+    if axes == 2:
+        lateral = np.array(
+            lateral_gait_rms(mean_target[:, 1], col(lambda s: s.walker.step_width), step_time, true_t_c)
+        )
+        rms = np.stack([rms, lateral], axis=1)  # (2, d, n)
     sensor = SensorChain.from_parameters(
         n,
         dt,
         seeds=[stream_seed(s, NOISE) for s in seeds],
-        noise_std=noise_std_for_snr(col(lambda s: s.sensor.snr_db), rms),  # (2, n)
+        axes=axes,
+        noise_std=noise_std_for_snr(col(lambda s: s.sensor.snr_db), rms),  # (2, n) or (2, d, n)
         lowpass_time_constant=col(lambda s: s.sensor.lowpass_time_constant),
         transport_delay=col(lambda s: s.sensor.transport_delay),
-        com_position_bias=col(lambda s: s.sensor.com_position_bias),
+        com_position_bias=vec(lambda s: s.sensor.com_position_bias).T,  # (d, n)
         sample_time=sample_time,
     )
-    walker = SagittalWalker(
+    pushes, push_times, lost = _disturbances(scenarios, seeds, steps, step_time, dt, axes)
+    backend = LipWalker(
         true_height,
         step_time,
         dt,
         n=n,
-        sensor=sensor,
+        axes=axes,
         reach=_shared(scenarios, lambda s: s.walker.reach, "walker.reach"),
-        initial_com_rel_stance=col(lambda s: s.walker.initial_com_rel_stance),
-        initial_velocity=col(lambda s: s.walker.initial_velocity),
+        initial_com_rel_stance=vec(lambda s: s.walker.initial_com_rel_stance),
+        initial_velocity=vec(lambda s: s.walker.initial_velocity),
+        initial_stance_side=np.array([s.walker.initial_stance_side for s in scenarios], dtype=np.int8),
+        pushes=pushes,
     )
     if policy_options is None:
         options = [s.policy_options(method) for s in scenarios]
         if any(o != options[0] for o in options):
             raise ConfigError(f"policy.{method}", options[0], "must be the same for every walker of a batch")
         policy_options = options[0]
-    policy_options = dict(policy_options)
-    lag_aware = method in POLICIES and POLICIES[method].knows_sensor_filter
-    if lag_aware and "filter_time_constant" not in policy_options:
-        # a lag-aware policy knows its robot's own estimator filter (a design value)
-        policy_options["filter_time_constant"] = col(
-            lambda s: (
-                s.sensor.lowpass_time_constant
-                if s.model.filter_time_constant is None
-                else s.model.filter_time_constant
+    reserved = {"robot", "options", "n", "axes", *RobotKnowledge.field_names()}
+    for key in policy_options:
+        if key in reserved:
+            raise ConfigError(
+                f"policy.{method}.{key}",
+                policy_options[key],
+                "is set by the scenario ([walker], [model], [sensor]), not as a policy option",
             )
-        )
-        policy_options.setdefault("filter_sample_time", sample_time)
-    policy = make_policy(
-        method, com_height=col(lambda s: s.model.com_height), step_time=step_time, n=n, **policy_options
+    robot = robot_knowledge(scenarios)
+    policy = make_policy(method, robot=robot, n=n, axes=axes, **dict(policy_options))
+    targets = _targets(scenarios, steps, step_time, axes, time_constant(col(lambda s: s.model.com_height)))
+    return Batch(
+        backend,
+        sensor,
+        policy,
+        robot,
+        steps,
+        targets,
+        lost,
+        push_times,
+        seeds,
+        yaw_rate=yaw_rate,
+        step_width=col(lambda s: s.walker.step_width),
+        replan_period=_shared(scenarios, lambda s: s.walker.replan_period, "walker.replan_period"),
+        replan_lead=_shared(scenarios, lambda s: s.walker.replan_lead, "walker.replan_lead"),
     )
 
-    time_end = (np.arange(steps + 1) + 1) * step_time  # end of step i, for i = 0..steps
-    targets = np.stack([s.command.targets(time_end, s.walker.target_velocity) for s in scenarios], axis=1)
 
-    ticks_per_step = walker.ticks_per_step
+def _disturbances(scenarios, seeds, steps, step_time, dt, axes):
+    """Pushes ``{tick: Δẋ (n, d)}``, push times ``(n, k)`` (inf-padded) and lost records ``(steps, n)``."""
+    n = len(scenarios)
+    ticks_per_step = int(round(step_time / dt))
     pushes: dict[int, np.ndarray] = {}
     push_times = []
     lost = np.zeros((steps, n), bool)
@@ -143,11 +241,13 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
         rng = np.random.default_rng(stream_seed(seed, PUSHES))
         times = np.sort(rng.uniform(*d.push_window, size=d.push_count))
         signs = rng.choice([-1.0, 1.0], size=d.push_count)
+        angle = np.deg2rad(d.push_direction)
+        direction = np.array([1.0]) if axes == 1 else np.array([np.cos(angle), np.sin(angle)])
         push_times.append(times)
         for t, sign in zip(times, signs, strict=True):
             tick = int(round(t / dt))
             if tick < steps * ticks_per_step:
-                pushes.setdefault(tick, np.zeros(n))[i] += sign * d.push_velocity
+                pushes.setdefault(tick, np.zeros((n, axes)))[i] += sign * d.push_velocity * direction
         if d.record_loss_probability > 0:
             lost[:, i] = (
                 np.random.default_rng(stream_seed(seed, LOSSES)).random(steps) < d.record_loss_probability
@@ -156,7 +256,7 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
     push_array = np.full((n, width), np.inf)
     for i, t in enumerate(push_times):
         push_array[i, : len(t)] = t
-    return Batch(walker, policy, steps, targets, pushes, lost, push_array, seeds)
+    return pushes, push_array, lost
 
 
 def simulate(scenarios, method: str, *, seeds=None, trace=False, policy_options=None) -> StepLog:
@@ -167,12 +267,24 @@ def simulate(scenarios, method: str, *, seeds=None, trace=False, policy_options=
 
 
 def run_batch(batch: Batch, *, trace=False) -> StepLog:
-    """Run a batch from :func:`build_batch` (its pushes and lost records included)."""
-    return batch.walker.run(
+    """Run a batch from :func:`build_batch` (its pushes and lost records included).
+
+    The log carries the backend's oracle placement where it has one (the LIP
+    walker: eq. (9) from the true state and model).
+    """
+    log = run_episode(
+        batch.backend,
         batch.policy,
+        batch.sensor,
         batch.steps,
         batch.targets,
-        trace=trace,
         lost_records=batch.lost_records if batch.lost_records.any() else None,
-        pushes=batch.pushes or None,
+        yaw_rate=batch.yaw_rate,
+        replan_period=batch.replan_period,
+        replan_lead=batch.replan_lead,
+        trace=trace,
     )
+    oracle = getattr(batch.backend, "ideal_placement", None)
+    if oracle is None:
+        return log
+    return log.with_ideal(oracle(log.velocity_final, batch.targets[1:]))

@@ -57,38 +57,105 @@ def _num(name, value):
     return float(value)
 
 
+def _vector(name, value, axes):
+    """A number (sagittal; on two axes: [value, 0]) or a list of ``axes`` numbers → float or tuple."""
+    if isinstance(value, (list, tuple)):
+        if axes == 1:
+            raise ConfigError(
+                name, list(value), "must be a number: the scenario is sagittal (walker.axes = 1)"
+            )
+        if len(value) != axes:
+            raise ConfigError(name, list(value), f"needs {axes} numbers [x, y]")
+        return tuple(float(finite(name, _num(name, v))) for v in value)
+    return float(finite(name, _num(name, value)))
+
+
+def per_axis(value, axes) -> tuple:
+    """A validated scalar-or-vector field as a tuple of ``axes`` floats (a number is sagittal)."""
+    if isinstance(value, tuple):
+        return value
+    return (float(value),) + (0.0,) * (axes - 1)
+
+
+BACKENDS = ("lip", "mujoco")
+"""Simulation backends a scenario can name in ``walker.backend``."""
+
+
 @dataclass(frozen=True)
 class WalkerSpec:
     """The true walker.
 
     Attributes:
+        backend: the simulator, ``"lip"`` (the exact LIP walker) or ``"mujoco"``.
+        axes: 1 (sagittal) or 2 (3D: sagittal x and lateral y, y to the left).
         com_height: true COM height z [m].
         step_time: step duration T [s].
         dt: integration tick [s]; divides ``step_time``.
         steps: steps simulated.
-        target_velocity: constant ẋ_d [m/s] (see :class:`CommandSpec` for schedules).
-        initial_velocity: ẋ at t = 0 [m/s].
-        initial_com_rel_stance: COM relative to the stance foot at t = 0 [m].
-        reach: |COM − stance foot| beyond which the walker falls [m].
+        target_velocity: constant ẋ_d [m/s]: a number, or [vx, vy] in 3D
+            (see :class:`CommandSpec` for schedules). vy is the mean lateral
+            velocity; the end-of-step lateral target alternates around it
+            with the stance foot (:func:`footplace.models.lateral_target_velocity`).
+        initial_velocity: ẋ at t = 0 [m/s], a number or [vx, vy].
+        initial_com_rel_stance: COM relative to the stance foot at t = 0 [m],
+            a number or [x, y].
+        reach: horizontal |COM − stance foot| beyond which the walker falls [m].
+        step_width: commanded lateral distance between the feet w [m] (3D), ≥ 0.
+        yaw_rate: commanded turning rate ω [rad/s] (3D): the step frame turns
+            by ω T at every touchdown.
+        initial_stance_side: +1 left foot in stance at t = 0, −1 right.
+        replan_period: re-plan the placement every this many seconds within a
+            step from fresher measurements [s] (0: plan once, at touchdown,
+            as the paper does); see :mod:`footplace.sim.episode`.
+        replan_lead: stop re-planning this long before touchdown [s].
     """
 
+    backend: str = "lip"
+    axes: int = 1
     com_height: float = 1.2
     step_time: float = 0.5
     dt: float = 0.001
     steps: int = 60
-    target_velocity: float = 0.5
-    initial_velocity: float = 0.2
-    initial_com_rel_stance: float = 0.0
+    target_velocity: float | tuple = 0.5
+    initial_velocity: float | tuple = 0.2
+    initial_com_rel_stance: float | tuple = 0.0
     reach: float = 1.0
+    step_width: float = 0.0
+    yaw_rate: float = 0.0
+    initial_stance_side: int = 1
+    replan_period: float = 0.0
+    replan_lead: float = 0.0
 
     def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise UnknownNameError("walker.backend", self.backend, BACKENDS)
+        if isinstance(self.axes, bool) or self.axes not in (1, 2):
+            raise ConfigError("walker.axes", self.axes, "must be 1 (sagittal) or 2 (3D)")
         for name in ("com_height", "step_time", "dt", "reach"):
             positive(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
         for name in ("target_velocity", "initial_velocity", "initial_com_rel_stance"):
-            finite(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
+            object.__setattr__(self, name, _vector(f"walker.{name}", getattr(self, name), self.axes))
+        non_negative("walker.step_width", _num("walker.step_width", self.step_width))
+        finite("walker.yaw_rate", _num("walker.yaw_rate", self.yaw_rate))
+        if self.axes == 1:
+            for name in ("step_width", "yaw_rate"):
+                if getattr(self, name) != 0:
+                    raise ConfigError(
+                        f"walker.{name}", getattr(self, name), "needs a 3D walker (walker.axes = 2)"
+                    )
+        if self.initial_stance_side not in (1, -1) or isinstance(self.initial_stance_side, bool):
+            raise ConfigError(
+                "walker.initial_stance_side", self.initial_stance_side, "must be 1 (left) or -1 (right)"
+            )
         positive_int("walker.steps", self.steps)
         if whole_ratio(self.step_time, self.dt) is None:
             raise ConfigError("walker.dt", self.dt, f"must divide walker.step_time={self.step_time}")
+        for name in ("replan_period", "replan_lead"):
+            non_negative(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
+        if self.replan_period and self.replan_lead >= self.step_time:
+            raise ConfigError(
+                "walker.replan_lead", self.replan_lead, f"must be < walker.step_time={self.step_time}"
+            )
 
 
 @dataclass(frozen=True)
@@ -123,14 +190,15 @@ class SensorSpec:
             relative to the stance foot; COM velocity); ``inf``: no noise.
         lowpass_time_constant: first-order low-pass τ [s]; 0: none.
         transport_delay: pure delay [s]; 0: none.
-        com_position_bias: constant offset added to the COM position reading [m].
+        com_position_bias: constant offset added to the COM position reading [m],
+            a number (sagittal) or [bx, by] (3D).
         sample_time: sensor period [s]; 0 means every tick.
     """
 
     snr_db: float = math.inf
     lowpass_time_constant: float = 0.0
     transport_delay: float = 0.0
-    com_position_bias: float = 0.0
+    com_position_bias: float | tuple = 0.0
     sample_time: float = 0.0
 
     def __post_init__(self):
@@ -139,7 +207,9 @@ class SensorSpec:
             raise ConfigError("sensor.snr_db", self.snr_db, "must be a number (inf for no noise)")
         for name in ("lowpass_time_constant", "transport_delay", "sample_time"):
             non_negative(f"sensor.{name}", _num(f"sensor.{name}", getattr(self, name)))
-        finite("sensor.com_position_bias", _num("sensor.com_position_bias", self.com_position_bias))
+        object.__setattr__(
+            self, "com_position_bias", _vector("sensor.com_position_bias", self.com_position_bias, 2)
+        )  # the walker's axes are checked by the scenario
 
 
 @dataclass(frozen=True)
@@ -161,10 +231,16 @@ class CommandSpec:
     def __post_init__(self):
         if self.kind not in ("constant", "steps", "ramp"):
             raise ConfigError("command.kind", self.kind, "must be 'constant', 'steps' or 'ramp'")
+        for name in ("times", "velocities"):
+            if not isinstance(getattr(self, name), (list, tuple)):
+                raise ConfigError(f"command.{name}", getattr(self, name), "must be a list")
         object.__setattr__(self, "times", tuple(float(t) for t in finite("command.times", list(self.times))))
-        object.__setattr__(
-            self, "velocities", tuple(float(v) for v in finite("command.velocities", list(self.velocities)))
-        )
+        velocities = tuple(_vector("command.velocities", v, 2) for v in self.velocities)
+        if len({isinstance(v, tuple) for v in velocities}) > 1:
+            raise ConfigError(
+                "command.velocities", list(self.velocities), "must be all numbers or all [vx, vy]"
+            )
+        object.__setattr__(self, "velocities", velocities)
         if self.kind != "constant":
             if len(self.times) == 0 or len(self.times) != len(self.velocities):
                 raise ConfigError(
@@ -173,14 +249,19 @@ class CommandSpec:
             if np.any(np.diff(self.times) <= 0) or self.times[0] != 0.0:
                 raise ConfigError("command.times", list(self.times), "must start at 0 and increase")
 
-    def targets(self, time_end, constant):
-        """Target for the end of each step ending at ``time_end`` [s] → [m/s]."""
+    def targets(self, time_end, constant, axes=1):
+        """Target for the end of each step ending at ``time_end`` [s] → ``(len(time_end), axes)`` [m/s].
+
+        ``constant`` is ``walker.target_velocity`` (a number or [vx, vy]); the
+        lateral component is the mean lateral velocity vy.
+        """
         t = np.asarray(time_end, dtype=float)
         if self.kind == "constant":
-            return np.full(t.shape, float(constant))
-        times, vel = np.asarray(self.times), np.asarray(self.velocities)
+            return np.tile(np.array(per_axis(constant, axes), dtype=float), (t.size, 1))
+        times = np.asarray(self.times)
+        vel = np.array([per_axis(v, axes) for v in self.velocities], dtype=float)  # (k, axes)
         if self.kind == "ramp":
-            return np.interp(t, times, vel)
+            return np.stack([np.interp(t, times, vel[:, a]) for a in range(axes)], axis=-1)
         return vel[np.searchsorted(times, t, side="right") - 1]
 
 
@@ -192,12 +273,16 @@ class DisturbanceSpec:
         push_count: pushes per run.
         push_velocity: magnitude of each velocity impulse [m/s]; the sign is random.
         push_window: (start, end) of the interval the push times are drawn in [s].
+        push_direction: direction of the pushes in the horizontal plane [deg]
+            (0: forward, 90: to the left; the sign of each push is random, so
+            0 and 180 are the same). Sagittal scenarios push along x only.
         record_loss_probability: chance that a step's touchdown record is lost.
     """
 
     push_count: int = 0
     push_velocity: float = 0.3
     push_window: tuple = (5.0, 25.0)
+    push_direction: float = 0.0
     record_loss_probability: float = 0.0
 
     def __post_init__(self):
@@ -210,6 +295,7 @@ class DisturbanceSpec:
                 "disturbance.push_window", list(self.push_window), "must be [start, end], 0 <= start < end"
             )
         object.__setattr__(self, "push_window", window)
+        finite("disturbance.push_direction", _num("disturbance.push_direction", self.push_direction))
         p = _num("disturbance.record_loss_probability", self.record_loss_probability)
         if not 0.0 <= p < 1.0:
             raise ConfigError("disturbance.record_loss_probability", p, "must lie in [0, 1)")
@@ -246,10 +332,29 @@ class Scenario:
     policy: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError("seed", self.seed, "must be an integer >= 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
+            raise ConfigError("seed", self.seed, "must be an integer in [0, 2**63)")
+        for name in ("name", "description"):
+            if not isinstance(getattr(self, name), str):
+                raise ConfigError(name, getattr(self, name), "must be a string")
         if not isinstance(self.policy, dict) or not all(isinstance(v, dict) for v in self.policy.values()):
             raise ConfigError("policy", self.policy, "must be a table of per-method tables")
+        axes = self.walker.axes
+        if axes == 1 and isinstance(self.sensor.com_position_bias, tuple):
+            raise ConfigError(
+                "sensor.com_position_bias",
+                list(self.sensor.com_position_bias),
+                "must be a number: the scenario is sagittal (walker.axes = 1)",
+            )
+        if axes == 1 and self.disturbance.push_direction % 180 != 0:
+            raise ConfigError(
+                "disturbance.push_direction",
+                self.disturbance.push_direction,
+                "needs a 3D walker (walker.axes = 2)",
+            )
+        for v in self.command.velocities:
+            if isinstance(v, tuple) and axes == 1:
+                raise ConfigError("command.velocities", list(v), "must be numbers: the scenario is sagittal")
         if self.sensor.sample_time and whole_ratio(self.sensor.sample_time, self.walker.dt) is None:
             raise ConfigError(
                 "sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt"
@@ -332,16 +437,26 @@ def _all_keys(scenario: Scenario) -> list[str]:
 
 
 def read_toml(path) -> dict:
-    """Parse a TOML file; an unreadable or malformed file raises :class:`ScenarioError`."""
+    """Parse a TOML scenario file.
+
+    Only a regular UTF-8 file of at most 1 MiB is read
+    (:data:`footplace._files.MAX_TEXT_FILE_BYTES`): a directory, FIFO or
+    device is refused without blocking.
+
+    Raises:
+        ScenarioError: unreadable, not a regular file, too large, not UTF-8,
+            malformed TOML, or nested too deeply to parse.
+    """
+    from footplace._files import read_text_file
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc.strerror}") from None
+    text = read_text_file(path, what="scenario file")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"malformed TOML in {str(path)!r}: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"malformed TOML in {str(path)!r}: nested too deeply") from None
 
 
 def parse_override(text: str) -> tuple[str, Any]:

@@ -71,7 +71,7 @@ class TableOne:
             for method in METHODS:
                 m, log = self.metrics[method].row(i), self.logs[method]
                 paper = PAPER.get(scenario.name, {}).get(method)
-                alpha, beta = log.alpha[-1, i], log.beta[-1, i]
+                alpha, beta = log.alpha[-1, i, 0], log.beta[-1, i, 0]
                 row = {
                     "case": scenario.name,
                     "description": scenario.description,

@@ -29,6 +29,8 @@ __all__ = [
     "placement_error",
     "periodic_gait",
     "gait_rms",
+    "lateral_gait_rms",
+    "lateral_target_velocity",
 ]
 
 GRAVITY = 9.81
@@ -202,3 +204,62 @@ def gait_rms(velocity, step_time, t_c, samples=1000):
         np.asarray(x0)[..., None], np.asarray(v0)[..., None], duration, np.asarray(t_c)[..., None]
     )
     return np.sqrt(np.mean(x**2, axis=-1)), np.sqrt(np.mean(v**2, axis=-1))
+
+
+def lateral_target_velocity(velocity, step_width, stance_side, step_time, t_c):
+    """End-of-step lateral velocity of the period-two LIP orbit [m/s].
+
+    With alternating stance feet a steady lateral gait is period-two: the COM
+    sways towards each stance foot. For the orbit with mean lateral velocity
+    v_y and step width w (the lateral distance between consecutive footholds
+    when v_y = 0), a step whose stance foot is on side s (+1 left, −1 right,
+    y to the left) ends at
+
+        ẏ_f = v_y − s (w / 2T_c) tanh(τ_s / 2),   τ_s = T / T_c.
+
+    Derivation: the LIP is linear, so the orbit is the sum of the period-one
+    gait at v_y (:func:`periodic_gait`) and the zero-mean sway. The sway step
+    starts and ends at y − p* = −s w/2 (the COM between the feet, the
+    step time-symmetric), so y(T) = y(0) in eq. (1) gives
+    ẏ_0 = −y_0 tanh(τ_s/2)/T_c = s (w/2T_c) tanh(τ_s/2) and ẏ_f = −ẏ_0.
+    This is the lateral period-two orbit of the H-LIP (Xiong and Ames,
+    "3-D underactuated bipedal walking via H-LIP based gait synthesis and
+    stepping stabilization", IEEE T-RO 38(4), 2022, Sec. IV) with
+    instantaneous double support; footholds then alternate by
+    ±w + v_y T.
+
+    Args:
+        velocity: mean lateral velocity v_y [m/s].
+        step_width: w [m].
+        stance_side: s, +1 or −1.
+        step_time: T [s].
+        t_c: T_c [s].
+    """
+    tau = np.asarray(step_time, dtype=float) / t_c
+    sway = np.asarray(step_width, dtype=float) / (2 * t_c) * np.tanh(tau / 2)
+    return np.asarray(velocity, dtype=float) - np.asarray(stance_side, dtype=float) * sway
+
+
+def lateral_gait_rms(velocity, step_width, step_time, t_c, samples=1000):
+    """RMS of the lateral COM position (relative to stance) and velocity over the period-two orbit.
+
+    The lateral counterpart of :func:`gait_rms`, over a left and a right step
+    of the orbit of :func:`lateral_target_velocity` (midpoint rule).
+
+    Returns:
+        ``(rms_com_rel_stance [m], rms_velocity [m/s])``.
+    """
+    velocity, step_width = np.asarray(velocity, dtype=float), np.asarray(step_width, dtype=float)
+    tau = np.asarray(step_time, dtype=float) / t_c
+    t = (np.arange(samples) + 0.5) / samples
+    duration = np.asarray(step_time, dtype=float)[..., None] * t
+    squares = []
+    for side in (1.0, -1.0):
+        y_mean, v_mean = periodic_gait(velocity, step_time, t_c)
+        y0 = y_mean - side * step_width / 2
+        v0 = v_mean + side * step_width / (2 * t_c) * np.tanh(tau / 2)
+        y, v = propagate(
+            np.asarray(y0)[..., None], np.asarray(v0)[..., None], duration, np.asarray(t_c)[..., None]
+        )
+        squares.append((np.mean(y**2, axis=-1), np.mean(v**2, axis=-1)))
+    return np.sqrt((squares[0][0] + squares[1][0]) / 2), np.sqrt((squares[0][1] + squares[1][1]) / 2)

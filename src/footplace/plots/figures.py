@@ -22,7 +22,13 @@ _STRIDE = 5  # plot every 5th tick (5 ms at the paper's 1 ms tick): enough for a
 _LABELS = {"lip": "LIP model", "online": "online estimation"}
 
 
+def _sagittal(log):
+    """The sagittal view of a log (these figures study the sagittal axis)."""
+    return log.axis(0) if log.velocity_final.ndim == 3 else log
+
+
 def _velocity_panel(ax, logs: dict, i: int):
+    logs = {method: _sagittal(log) for method, log in logs.items()}
     for method, log in logs.items():
         tr, k = log.trace, _STRIDE
         ax.plot(
@@ -52,7 +58,7 @@ def _velocity_panel(ax, logs: dict, i: int):
 
 
 def _coefficient_panels(axes, table: TableOne, i: int, method="online"):
-    log = table.logs[method]
+    log = _sagittal(table.logs[method])
     t = log.time_end - log.time_end[0]  # coefficients held while planning each step
     for j in range(3):
         axes[0][j].plot(t, log.alpha[:, i, j], color="tab:blue")
@@ -80,6 +86,7 @@ def figure_velocity_and_coefficients(table: TableOne, i: int, title: str, error_
     if error_panel:
         ax = axes[1]
         for method, log in table.logs.items():
+            log = _sagittal(log)
             tr, k = log.trace, _STRIDE
             ax.plot(
                 tr.time[::k],
@@ -93,7 +100,7 @@ def figure_velocity_and_coefficients(table: TableOne, i: int, title: str, error_
         ax.set_title("(b) effect of noise and filtering on the velocity reading")
         ax.legend(fontsize=7, loc="upper right")
     ax = axes[-1]
-    log = table.logs["online"]
+    log = _sagittal(table.logs["online"])
     ax.plot(log.time_end - log.time_end[0], log.alpha[:, i, 2], label="$\\alpha_3$ [m/s]")
     ax.plot(log.time_end - log.time_end[0], log.beta[:, i, 2], label="$\\beta_3$ [m]")
     ax.set_xlabel("time [s]")

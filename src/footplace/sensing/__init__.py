@@ -1,6 +1,13 @@
 """Sensing: the chain from the true state to what a policy sees (layer 4)."""
 
-from footplace.sensing.chain import POSITION, VELOCITY, SensorChain, noise_std_for_snr
+from footplace.sensing.chain import (
+    POSITION,
+    VELOCITY,
+    SensorChain,
+    noise_std_for_snr,
+    position_rows,
+    velocity_rows,
+)
 from footplace.sensing.stages import Bias, LowPass, Stage, TransportDelay, WhiteNoise
 
 __all__ = [
@@ -13,4 +20,6 @@ __all__ = [
     "TransportDelay",
     "WhiteNoise",
     "noise_std_for_snr",
+    "position_rows",
+    "velocity_rows",
 ]

@@ -12,10 +12,24 @@ from footplace._validate import finite, non_negative, positive, whole_ratio
 from footplace.errors import ConfigError
 from footplace.sensing.stages import Bias, LowPass, Stage, TransportDelay, WhiteNoise
 
-__all__ = ["SensorChain", "noise_std_for_snr", "POSITION", "VELOCITY"]
+__all__ = ["SensorChain", "noise_std_for_snr", "POSITION", "VELOCITY", "position_rows", "velocity_rows"]
 
 POSITION, VELOCITY = 0, 1
-"""Channel indices of the sagittal signal: COM position (world) [m], COM velocity [m/s]."""
+"""Channel indices of the sagittal signal: COM position (world) [m], COM velocity [m/s].
+
+On d axes the signal has 2d rows, the COM position per axis then the COM
+velocity per axis: :func:`position_rows`, :func:`velocity_rows`; with d = 1
+these are rows POSITION and VELOCITY."""
+
+
+def position_rows(axes: int) -> slice:
+    """Rows of the COM position [m] in a ``(2 d, n)`` signal."""
+    return slice(0, axes)
+
+
+def velocity_rows(axes: int) -> slice:
+    """Rows of the COM velocity [m/s] in a ``(2 d, n)`` signal."""
+    return slice(axes, 2 * axes)
 
 
 def noise_std_for_snr(snr_db, reference_rms):
@@ -60,35 +74,52 @@ class SensorChain:
         dt,
         *,
         seeds,
+        axes=1,
         noise_std=(0.0, 0.0),
         lowpass_time_constant=0.0,
         transport_delay=0.0,
         com_position_bias=0.0,
         sample_time=None,
     ):
-        """The sagittal chain: noise → low-pass → transport delay → COM bias.
+        """The chain noise → low-pass → transport delay → COM bias on a ``(2 d, n)`` signal.
 
         Args:
             n: walkers.
             dt: simulation tick [s].
             seeds: per-walker noise seeds ``(n,)``.
-            noise_std: σ of [position [m], velocity [m/s]], ``(2,)`` or ``(2, n)``.
+            axes: d, horizontal axes of the signal.
+            noise_std: σ of [position [m], velocity [m/s]]: ``(2,)``, ``(2, n)``
+                (per walker) or ``(2, d, n)`` (per axis and walker).
             lowpass_time_constant: τ of :class:`LowPass` [s], scalar or ``(n,)``.
             transport_delay: pure delay [s], scalar or ``(n,)``.
-            com_position_bias: constant offset of the COM position reading [m].
+            com_position_bias: constant offset of the COM position reading [m]:
+                scalar, ``(n,)`` (d = 1), ``(d,)`` or ``(d, n)``.
             sample_time: sensor period [s] (default ``dt``).
         """
         ts = dt if sample_time is None else sample_time
+        d = int(axes)
         noise_std = non_negative("sensor.noise_std", noise_std)
-        try:  # scalar, (2,) or (2, n): one σ per channel, per walker optional
-            noise_std = np.broadcast_to(
-                noise_std.reshape(2, -1) if noise_std.ndim == 1 else noise_std, (2, n)
-            )
+        try:  # scalar, (2,), (2, n) or (2, d, n): one σ per channel, per axis and walker optional
+            if noise_std.ndim == 1:
+                shaped = noise_std.reshape(2, 1, 1)
+            elif noise_std.ndim == 2:
+                shaped = noise_std.reshape(2, 1, -1)
+            else:
+                shaped = noise_std
+            noise_std = np.broadcast_to(shaped, (2, d, n)).reshape(2 * d, n)
         except ValueError:
-            raise ConfigError("sensor.noise_std", noise_std.tolist(), f"must broadcast to (2, {n})") from None
+            raise ConfigError(
+                "sensor.noise_std", noise_std.tolist(), f"must broadcast to (2, {n}) or (2, {d}, {n})"
+            ) from None
         tau = non_negative("sensor.lowpass_time_constant", lowpass_time_constant)
         delay = non_negative("sensor.transport_delay", transport_delay)
         bias = finite("sensor.com_position_bias", com_position_bias)
+        try:
+            bias = np.broadcast_to(bias.reshape(d, -1) if bias.ndim == 1 and d > 1 else bias, (d, n))
+        except ValueError:
+            raise ConfigError(
+                "sensor.com_position_bias", bias.tolist(), f"must broadcast to ({d}, {n})"
+            ) from None
         stages: list[Stage] = []
         if np.any(noise_std > 0):
             stages.append(WhiteNoise(noise_std, seeds))
@@ -97,8 +128,8 @@ class SensorChain:
         if np.any(delay > 0):
             stages.append(TransportDelay(delay, ts))
         if np.any(bias != 0):
-            offset = np.zeros((2, n))
-            offset[POSITION] = bias
+            offset = np.zeros((2 * d, n))
+            offset[position_rows(d)] = bias
             stages.append(Bias(offset))
         return cls(stages, dt, ts)
 

@@ -1,5 +1,22 @@
-"""Simulation backends: the batched sagittal LIP walker (layer 5)."""
+"""Simulation: the backend protocol, the LIP backend and the episode loop (layer 5).
 
-from footplace.sim.walker import SagittalWalker, Status, StepLog, TickTrace
+A backend owns physics only (:class:`Backend`); :func:`run_episode` owns the
+touchdown protocol for every backend. The MuJoCo biped lives in
+``footplace.sim.mujoco`` (optional extra ``footplace[mujoco]``).
+"""
 
-__all__ = ["SagittalWalker", "Status", "StepLog", "TickTrace"]
+from footplace.sim.backend import Backend, Status, TrueState
+from footplace.sim.episode import StepLog, TickTrace, run_episode
+from footplace.sim.lip import LipWalker
+from footplace.sim.walker import SagittalWalker
+
+__all__ = [
+    "Backend",
+    "LipWalker",
+    "SagittalWalker",
+    "Status",
+    "StepLog",
+    "TickTrace",
+    "TrueState",
+    "run_episode",
+]

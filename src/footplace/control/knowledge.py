@@ -1,0 +1,94 @@
+"""What the robot knows about itself: one frozen object given to every policy alike.
+
+A controller's defaults are the paper's or the controller's own, never a value
+calibrated for one scenario; what differs between robots comes in here. The
+experiment runner builds one :class:`RobotKnowledge` per batch from the
+scenario and hands the same object to whichever policy runs, so every
+controller in a table has the same information about the robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from footplace._validate import non_negative, positive
+from footplace.errors import ConfigError
+from footplace.models import GRAVITY
+
+__all__ = ["RobotKnowledge"]
+
+
+@dataclass(frozen=True, eq=False)
+class RobotKnowledge:
+    """The robot's model of itself and the design values of its own estimator.
+
+    Array-valued fields hold one entry per walker, ``(n,)``; a policy built
+    without an explicit ``n`` takes its batch size from them.
+
+    Attributes:
+        com_height: model COM height z_c [m], scalar or ``(n,)``.
+        step_time: step duration T [s], scalar or ``(n,)``.
+        gravity: g [m/s²].
+        filter_time_constant: τ_f of the robot's own velocity/position filter
+            [s], scalar or ``(n,)`` (0: the robot does not filter, or does not
+            know its filter). A design value of the robot, not of the world.
+        filter_sample_time: T_s of that filter [s].
+    """
+
+    com_height: ArrayLike = 1.2
+    step_time: ArrayLike = 0.5
+    gravity: float = GRAVITY
+    filter_time_constant: ArrayLike = 0.0
+    filter_sample_time: float = 0.001
+
+    def __post_init__(self) -> None:
+        for name, check in (
+            ("com_height", positive),
+            ("step_time", positive),
+            ("filter_time_constant", non_negative),
+        ):
+            value = check(f"model.{name}", getattr(self, name))
+            if value.ndim > 1:
+                raise ConfigError(f"model.{name}", value.tolist(), "must be a scalar or one value per walker")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "gravity", float(positive("gravity", self.gravity)))
+        object.__setattr__(
+            self, "filter_sample_time", float(positive("model.filter_sample_time", self.filter_sample_time))
+        )
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of the fields, e.g. for splitting keyword options."""
+        return tuple(f.name for f in fields(cls))
+
+    def size(self) -> int | None:
+        """The batch size implied by array-valued fields (None if all are scalars).
+
+        Raises:
+            ConfigError: two array-valued fields disagree in length.
+        """
+        sizes = {
+            name: np.size(getattr(self, name))
+            for name in ("com_height", "step_time", "filter_time_constant")
+            if np.ndim(getattr(self, name)) == 1
+        }
+        distinct = set(sizes.values()) - {1}
+        if len(distinct) > 1:
+            raise ConfigError(
+                "model", sizes, "array-valued fields must have one length, one value per walker"
+            )
+        return distinct.pop() if distinct else None
+
+    def per_walker(self, name: str, n: int) -> NDArray[np.float64]:
+        """Field ``name`` broadcast to ``(n,)``.
+
+        Raises:
+            ConfigError: the field holds a number of values other than 1 or ``n``.
+        """
+        value = np.asarray(getattr(self, name), dtype=float)
+        if value.ndim == 1 and value.size not in (1, n):
+            raise ConfigError(f"model.{name}", value.tolist(), f"needs 1 or n={n} values, one per walker")
+        return np.broadcast_to(value.reshape(-1) if value.ndim else value, (n,))

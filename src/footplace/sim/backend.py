@@ -1,0 +1,129 @@
+"""What a simulator must provide to run footplace's controllers: the backend protocol.
+
+A backend owns physics only. The touchdown protocol (observe the completed
+step, plan, command the foothold, lost records, freezing, logging) lives in
+one place, :func:`footplace.sim.episode.run_episode`, used by every backend;
+noise and filtering live in :mod:`footplace.sensing`, so a policy cannot tell
+which backend it runs on.
+
+Axes and frames. A backend simulates ``n`` walkers over ``d`` horizontal axes
+(``axes``: 1 = sagittal only, 2 = sagittal x and lateral y, y to the left).
+Horizontal quantities are ``(n, d)`` arrays [m], [m/s], on world axes
+(``com_rel_stance`` = COM − stance foot). A turning walker's step frame is
+the episode loop's business: a backend never sees a heading.
+
+The sensor signal. Every tick the backend hands the sensor chain the true
+COM signal, a ``(2 d, n)`` array: rows ``0..d−1`` the COM position (world,
+per axis) [m], rows ``d..2d−1`` the COM velocity [m/s]
+(:data:`footplace.sensing.POSITION`, :data:`~footplace.sensing.VELOCITY`
+are the first row of each block). What the controller later reads is
+``sensor.output`` of the same layout.
+
+Placement. The episode loop commands ``placement``: the swing foot's target
+relative to the robot's *measured* COM at the coming touchdown [m], ``(n, d)``
+world axes (eq. (9)'s p; the loop turns step-frame placements into world
+axes). A backend places the foot by reading ``sensor.output`` (the
+leg places the foot in the frame where the COM estimate lives), so a COM
+reading error moves the real foothold, as on a robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Backend", "Status", "TrueState"]
+
+
+class Status(IntEnum):
+    """Walker status codes (one ``int8`` per walker and step in logs)."""
+
+    WALKING = 0
+    FALLEN = 1
+    NONFINITE_PLACEMENT = 2
+
+
+@dataclass(frozen=True)
+class TrueState:
+    """The simulator's true state of every walker, for logs and metrics only.
+
+    A policy never sees it. Arrays are copies.
+
+    Attributes:
+        com_rel_stance: COM − stance foot, ``(n, d)`` [m].
+        velocity: COM velocity, ``(n, d)`` [m/s].
+        stance_foot: stance foot (contact point), world, ``(n, d)`` [m].
+        stance_side: +1 left foot in stance, −1 right, ``(n,)`` (sagittal: +1).
+    """
+
+    com_rel_stance: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    stance_foot: NDArray[np.float64]
+    stance_side: NDArray[np.int8]
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """A batch of ``n`` simulated walkers on ``axes`` horizontal axes.
+
+    Attributes:
+        n: walkers.
+        axes: d, horizontal axes (1 or 2).
+        dt: simulation tick [s].
+        step_time: nominal step duration T [s].
+        ticks_per_step: T / dt.
+        status: ``(n,)`` :class:`Status` codes, updated by the backend.
+        stance_side: ``(n,)`` +1 left foot in stance, −1 right (d = 1: +1).
+        velocity_end: ``(n, d)`` true COM velocity at the last touchdown, before
+            the support exchange [m/s] (set by :meth:`touchdown`).
+        key: what walkers must share to run in one backend (grouping key of
+            a batch: backend name, dt, step time, model file, ...).
+    """
+
+    n: int
+    axes: int
+    dt: float
+    step_time: float
+    ticks_per_step: int
+    status: NDArray[np.int8]
+    stance_side: NDArray[np.int8]
+    velocity_end: NDArray[np.float64]
+
+    @property
+    def key(self) -> tuple: ...
+
+    def reset(self, sensor) -> None:
+        """Put every walker in its initial state and settle ``sensor`` at the true signal.
+
+        Step 0 begins; ``status`` is all :attr:`Status.WALKING`.
+        """
+
+    def state(self) -> TrueState:
+        """The true state now (copies)."""
+
+    def stance_foot(self) -> NDArray[np.float64]:
+        """Stance foot position, world ``(n, d)`` [m]: what the robot's leg kinematics report."""
+
+    def advance(self, ticks: int, placement: NDArray[np.float64], sensor, on_tick=None) -> None:
+        """Advance ``ticks`` ticks within the current step, ticking ``sensor`` every tick.
+
+        ``placement`` ``(n, d)`` is the swing foot's current target (see the
+        module docstring); a backend with a swing leg steers towards it.
+        Walkers whose status is not WALKING stay frozen. ``on_tick``, if
+        given, is called after every tick as ``on_tick(tick, com_rel_stance,
+        velocity)`` with the true ``(d, n)`` state (for traces).
+        """
+
+    def touchdown(self, placement: NDArray[np.float64], sensor, on_tick=None) -> NDArray[np.float64]:
+        """Run the rest of the step, land the swing foot, and exchange support.
+
+        Marks falls in ``status``. Returns the realized placement: new stance
+        foot minus true COM at the touchdown, ``(n, d)`` [m].
+        """
+
+    def freeze(self, walkers: NDArray[np.bool_]) -> None:
+        """Stop the dynamics of ``walkers`` (already marked in ``status``)."""

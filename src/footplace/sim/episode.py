@@ -1,0 +1,416 @@
+"""The episode loop: the one home of the touchdown protocol, for every backend.
+
+At the touchdown that starts step n the loop
+
+1. reads the robot's measurement (``sensor.output``) and the stance foot,
+   expressed in the step's frame (heading ψ_n, if the walker turns);
+2. gives the policy the record of step n−1 (unless lost, or the walker is
+   down) with :meth:`~footplace.control.Policy.observe`;
+3. asks the policy for the placement p^{n+1} (:meth:`~footplace.control.Policy.plan`);
+   a walker whose placement is not finite is frozen (status
+   ``NONFINITE_PLACEMENT``), never propagated;
+4. advances the backend through the step, optionally re-planning from
+   fresher measurements every ``replan_period`` until ``replan_lead`` before
+   touchdown, and lands the foot;
+5. logs the true and measured state, the placement and the coefficients.
+
+Re-planning (off by default: the paper plans once, at touchdown, and
+Table I keeps that). A policy's input is the state at the start of the step.
+Mid-step, at time t after the touchdown, the loop maps the measured state
+back to the start of the step with the robot's own LIP model,
+[x̃_0, x̃̇_0] = Φ(−t) [x̃(t), x̃̇(t)] (eqs. (1)-(2), T_c of the policy's model),
+so that every controller re-plans unchanged; for a LIP-model controller this
+is its prediction over the remaining T − t, which shortens the horizon that
+multiplies a measurement error (Φ(T − t) instead of Φ(T)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplace._validate import non_negative, positive_int
+from footplace.control import Policy, StepRecord, Touchdown
+from footplace.errors import ConfigError
+from footplace.models import propagate
+from footplace.sensing.chain import position_rows, velocity_rows
+from footplace.sim.backend import Backend, Status
+
+__all__ = ["StepLog", "TickTrace", "run_episode"]
+
+
+@dataclass(frozen=True)
+class TickTrace:
+    """Per-tick trace, arrays ``(ticks + 1, n, d)`` starting at t = 0 (``time`` is ``(ticks + 1,)``)."""
+
+    time: NDArray[np.float64]
+    com_rel_stance: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    measured_com_rel_stance: NDArray[np.float64]
+    measured_velocity: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class StepLog:
+    """Per-step record of a run; step arrays are ``(steps, n, d)`` (d axes).
+
+    Row n describes step n: its start state, its end velocity and target, the
+    coefficients the policy held while planning during it, and the placement
+    planned during it for step n+1. Horizontal quantities are in the step's
+    frame (world axes unless the walker turns), not mirrored.
+
+    Attributes:
+        time_end: end time of each step [s], ``(steps,)``.
+        target_velocity: ẋ_d for the end of step n [m/s].
+        com_rel_stance, velocity_initial, velocity_final: true state [m], [m/s].
+        measured_com_rel_stance, measured_velocity_initial,
+        measured_velocity_final: what the sensor chain reported [m], [m/s].
+        placement: planned p^{n+1} relative to the measured COM [m].
+        placement_realized: foothold minus true COM at that touchdown [m].
+        stance_foot: the stance foot during step n, world [m].
+        stance_side: +1 left, −1 right, ``(steps, n)``.
+        heading: ψ_n of the step frame [rad], ``(steps,)``.
+        alpha, beta: policy coefficients while planning, ``(steps, n, d, 3)``
+            (in the policy's mirrored frame).
+        status: :class:`~footplace.sim.Status` code after the step ends, ``(steps, n)``.
+        record_lost: the record of step n never reached the policy, ``(steps, n)``.
+        placement_ideal: an oracle placement (see
+            :func:`footplace.experiments.ideal_placement`), or None.
+        trace: optional :class:`TickTrace`.
+    """
+
+    time_end: NDArray[np.float64]
+    target_velocity: NDArray[np.float64]
+    com_rel_stance: NDArray[np.float64]
+    velocity_initial: NDArray[np.float64]
+    velocity_final: NDArray[np.float64]
+    measured_com_rel_stance: NDArray[np.float64]
+    measured_velocity_initial: NDArray[np.float64]
+    measured_velocity_final: NDArray[np.float64]
+    placement: NDArray[np.float64]
+    placement_realized: NDArray[np.float64]
+    stance_foot: NDArray[np.float64]
+    stance_side: NDArray[np.int8]
+    heading: NDArray[np.float64]
+    alpha: NDArray[np.float64]
+    beta: NDArray[np.float64]
+    status: NDArray[np.int8]
+    record_lost: NDArray[np.bool_]
+    placement_ideal: NDArray[np.float64] | None = None
+    trace: TickTrace | None = None
+
+    @property
+    def axes(self) -> int:
+        """d, horizontal axes of the run."""
+        return self.velocity_final.shape[-1]
+
+    @property
+    def fallen(self) -> NDArray[np.bool_]:
+        """``(n,)``: the walker ended the run fallen or frozen."""
+        return self.status[-1] != Status.WALKING
+
+    @property
+    def fall_step(self) -> NDArray[np.int64]:
+        """``(n,)``: first step after which the walker was not walking, −1 if never."""
+        down = self.status != Status.WALKING
+        return np.where(down.any(axis=0), down.argmax(axis=0), -1)
+
+    def axis(self, a: int) -> StepLog:
+        """The view of axis ``a`` (0 sagittal, 1 lateral): per-axis arrays become ``(steps, n)``.
+
+        ``alpha``/``beta`` become ``(steps, n, 3)`` and a trace's arrays
+        ``(ticks + 1, n)``: the layout of the first releases, for code that
+        studies one axis.
+        """
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name in (*_STEP_FIELDS, "target_velocity", "placement_ideal"):
+            if values[name] is not None:
+                values[name] = values[name][..., a]
+        values["alpha"], values["beta"] = self.alpha[:, :, a], self.beta[:, :, a]
+        if self.trace is not None:
+            t = self.trace
+            values["trace"] = TickTrace(
+                t.time,
+                t.com_rel_stance[..., a],
+                t.velocity[..., a],
+                t.measured_com_rel_stance[..., a],
+                t.measured_velocity[..., a],
+            )
+        return StepLog(**values)
+
+    def with_ideal(self, placement_ideal) -> StepLog:
+        """A copy with :attr:`placement_ideal` set."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["placement_ideal"] = placement_ideal
+        return StepLog(**values)
+
+
+_STEP_FIELDS = (
+    "com_rel_stance",
+    "velocity_initial",
+    "velocity_final",
+    "measured_com_rel_stance",
+    "measured_velocity_initial",
+    "measured_velocity_final",
+    "placement",
+    "placement_realized",
+    "stance_foot",
+)
+
+
+def _rotation(heading):
+    """R(ψ) ``(2, 2)``: step-frame vectors to world (world = R · step)."""
+    c, s = np.cos(heading), np.sin(heading)
+    return np.array([[c, -s], [s, c]])
+
+
+def run_episode(
+    backend: Backend,
+    policy: Policy,
+    sensor,
+    steps: int,
+    target_velocity,
+    *,
+    lost_records=None,
+    yaw_rate: float = 0.0,
+    replan_period: float = 0.0,
+    replan_lead: float = 0.0,
+    trace: bool = False,
+) -> StepLog:
+    """Walk ``steps`` steps of ``backend`` under ``policy``, sensing through ``sensor``.
+
+    Args:
+        backend: the simulator (:class:`~footplace.sim.Backend`), n walkers, d axes.
+        policy: a :class:`~footplace.control.Policy` for the same n and d.
+        sensor: the :class:`~footplace.sensing.SensorChain` on the ``(2 d, n)`` signal.
+        steps: number of steps.
+        target_velocity: ẋ_d [m/s] in the step frame, broadcasting to
+            ``(steps + 1, n, d)``: row n is the target for the end of step n (a
+            scalar, per walker, or a schedule).
+        lost_records: boolean ``(steps, n)``; True drops step n's record
+            before it reaches the policy.
+        yaw_rate: ω, the commanded turning rate [rad/s]: the step frame turns
+            by ω T at every touchdown (needs d = 2).
+        replan_period: re-plan every this many seconds within a step [s]
+            (0: plan once, at touchdown).
+        replan_lead: stop re-planning this long before touchdown [s].
+        trace: also record every tick (memory ``steps·T/dt·n·d·4`` floats).
+
+    Returns:
+        :class:`StepLog`.
+
+    Raises:
+        ConfigError: a setting does not fit the backend or the policy.
+    """
+    steps = positive_int("walker.steps", steps)
+    n, d = backend.n, backend.axes
+    if policy.n != n:
+        raise ConfigError("policy.n", policy.n, f"must equal walker n={n}")
+    if policy.axes != d:
+        raise ConfigError("policy.axes", policy.axes, f"must equal the walker's axes d={d}")
+    targets = _targets(target_velocity, steps, n, d)
+    lost = np.zeros((steps, n), bool) if lost_records is None else np.broadcast_to(lost_records, (steps, n))
+    yaw_rate = float(np.asarray(yaw_rate, dtype=float)) if np.isfinite(yaw_rate) else None
+    if yaw_rate is None:
+        raise ConfigError("walker.yaw_rate", float(np.asarray(yaw_rate, dtype=float)), "must be finite")
+    if yaw_rate and d < 2:
+        raise ConfigError("walker.yaw_rate", yaw_rate, "needs a walker on two axes (walker.axes = 2)")
+    replan_ticks = _replan_ticks(backend, replan_period, replan_lead)
+
+    log = {name: np.zeros((steps, n, d)) for name in _STEP_FIELDS}
+    side_log = np.zeros((steps, n), np.int8)
+    alpha_log, beta_log = np.zeros((steps, n, d, 3)), np.zeros((steps, n, d, 3))
+    status_log = np.zeros((steps, n), np.int8)
+    heading = yaw_rate * backend.step_time * np.arange(steps) if yaw_rate else np.zeros(steps)
+    recorder = _TraceRecorder(backend, sensor, steps) if trace else None
+
+    backend.reset(sensor)
+    pos_rows, vel_rows = position_rows(d), velocity_rows(d)
+    turn = yaw_rate != 0.0
+
+    def measured(stance, psi):
+        """Measured COM relative to stance and velocity ``(n, d)``, in the frame of heading ψ."""
+        out = sensor.output
+        rel = out[pos_rows].T - stance
+        vel = out[vel_rows].T.copy()
+        if turn:
+            rot = _rotation(psi)  # world = R · step  ⇒  step = Rᵀ · world
+            rel, vel = rel @ rot, vel @ rot
+        return rel, vel
+
+    stance = backend.stance_foot()
+    if recorder is not None:
+        recorder.record(0, stance)
+    prev = None
+    began, _ = measured(stance, heading[0])
+    began = -began  # p̃ = −x̃_0 for the first step
+    for step in range(steps):
+        psi = heading[step]
+        active = backend.status == Status.WALKING
+        stance = backend.stance_foot()
+        side = backend.stance_side.copy() if d > 1 else None
+        mx0, mv0 = measured(stance, psi)
+        if not active.all():  # a frozen walker's readings are meaningless: plan from rest
+            mx0[~active] = 0.0
+            mv0[~active] = 0.0
+        if prev is not None:  # the record of step − 1, completed just now
+            valid = active & ~lost[step - 1]
+            final = mv0 if not turn else measured(stance, heading[step - 1])[1]
+            if turn and not active.all():
+                final[~active] = 0.0
+            policy.observe(StepRecord(prev[0], prev[1], final, prev[2], targets[step - 1], prev[3]), valid)
+        alpha_log[step] = policy.alpha
+        beta_log[step] = policy.beta
+        plan_target = targets[step + 1]
+        if turn:  # the target of step n+1 lives in its own frame, turned by ω T
+            plan_target = plan_target @ _rotation(heading[step] + yaw_rate * backend.step_time - psi).T
+        placement = policy.plan(Touchdown(mx0, mv0, plan_target, side))
+        bad = active & ~np.isfinite(placement).all(axis=-1)
+        placement = np.where((active & ~bad)[:, None], placement, 0.0)
+        truth = backend.state()
+        to_step = _rotation(psi) if turn else None  # world row vectors · R = step-frame row vectors
+        log["com_rel_stance"][step] = truth.com_rel_stance @ to_step if turn else truth.com_rel_stance
+        log["velocity_initial"][step] = truth.velocity @ to_step if turn else truth.velocity
+        log["measured_com_rel_stance"][step] = mx0
+        log["measured_velocity_initial"][step] = mv0
+        log["stance_foot"][step] = stance
+        if side is not None:
+            side_log[step] = side
+        else:
+            side_log[step] = 1
+        if bad.any():  # a policy bug: freeze that walker, never propagate it
+            backend.status[bad] = Status.NONFINITE_PLACEMENT
+            backend.freeze(bad)
+
+        on_tick = None if recorder is None else recorder.on_tick(stance)
+        world = placement @ _rotation(psi).T if turn else placement
+        if replan_ticks:
+            world = _advance_replanning(
+                backend, policy, sensor, replan_ticks, world, plan_target, side, stance, psi, turn, on_tick
+            )
+        realized = backend.touchdown(world, sensor, on_tick)
+        active = backend.status == Status.WALKING
+        out = sensor.output
+        log["velocity_final"][step] = backend.velocity_end @ to_step if turn else backend.velocity_end
+        mvf = out[vel_rows].T
+        log["measured_velocity_final"][step] = mvf @ _rotation(psi) if turn else mvf
+        log["placement"][step] = placement
+        log["placement_realized"][step] = realized @ _rotation(psi) if turn else realized
+        status_log[step] = backend.status
+        prev = (mx0, mv0, began, side)
+        began = placement
+    return StepLog(
+        time_end=(np.arange(steps) + 1) * backend.step_time,
+        target_velocity=np.array(targets[:-1]),
+        stance_side=side_log,
+        heading=heading,
+        alpha=alpha_log,
+        beta=beta_log,
+        status=status_log,
+        record_lost=np.array(lost),
+        trace=None if recorder is None else recorder.result(),
+        **log,
+    )
+
+
+def _targets(target_velocity, steps, n, d):
+    """The target schedule as ``(steps + 1, n, d)``.
+
+    For d = 1 an ``(n,)`` or ``(steps + 1, n)`` schedule gains the axis.
+    """
+    arr = np.asarray(target_velocity, dtype=float)
+    if not np.isfinite(arr).all():
+        raise ConfigError("walker.target_velocity", arr.tolist(), "must be finite")
+    if d == 1 and arr.ndim in (1, 2):
+        arr = arr[..., None]
+    try:
+        return np.broadcast_to(arr, (steps + 1, n, d))
+    except ValueError:
+        raise ConfigError(
+            "walker.target_velocity",
+            arr.shape,
+            f"must broadcast to (steps + 1, n, d) = ({steps + 1}, {n}, {d})",
+        ) from None
+
+
+def _replan_ticks(backend, period, lead):
+    """Tick counts of the re-planning chunks of a step (empty: no re-planning)."""
+    period = float(non_negative("episode.replan_period", period))
+    lead = float(non_negative("episode.replan_lead", lead))
+    if period == 0.0:
+        return []
+    m, dt = backend.ticks_per_step, backend.dt
+    every = max(1, int(round(period / dt)))
+    last = m - int(round(lead / dt))
+    if last <= 0:
+        raise ConfigError(
+            "episode.replan_lead", lead, f"must be shorter than the step ({backend.step_time} s)"
+        )
+    marks = list(range(every, last + 1, every))
+    return [b - a for a, b in zip([0, *marks[:-1]], marks, strict=True)]
+
+
+def _advance_replanning(backend, policy, sensor, chunks, world, target, side, stance, psi, turn, on_tick):
+    """Advance through the step in ``chunks``, re-planning after each from the fresher measurement."""
+    d = backend.axes
+    pos_rows, vel_rows = position_rows(d), velocity_rows(d)
+    elapsed = 0
+    for ticks in chunks:
+        backend.advance(ticks, world, sensor, on_tick)
+        elapsed += ticks
+        out = sensor.output
+        rel = out[pos_rows].T - stance
+        vel = out[vel_rows].T
+        if turn:
+            rot = _rotation(psi)
+            rel, vel = rel @ rot, vel @ rot
+        t_c = policy.t_c.reshape(backend.n, d)
+        x0, v0 = propagate(rel, vel, -elapsed * backend.dt, t_c)  # Φ(−t): back to the step's start
+        active = backend.status == Status.WALKING
+        x0 = np.where(active[:, None], x0, 0.0)
+        v0 = np.where(active[:, None], v0, 0.0)
+        placement = policy.plan(Touchdown(x0, v0, target, side))
+        fine = active & np.isfinite(placement).all(axis=-1)
+        new = placement @ _rotation(psi).T if turn else placement
+        world = np.where(fine[:, None], new, world)
+    return world
+
+
+class _TraceRecorder:
+    """Collects the per-tick :class:`TickTrace` (true and measured state)."""
+
+    def __init__(self, backend, sensor, steps):
+        total = steps * backend.ticks_per_step + 1
+        shape = (total, backend.n, backend.axes)
+        self.dt, self.total, self.sensor, self.d = backend.dt, total, sensor, backend.axes
+        self.backend = backend
+        self.x, self.v, self.mx, self.mv = (np.zeros(shape) for _ in range(4))
+
+    def record(self, tick, stance):
+        truth = self.backend.state()
+        self._store(tick, truth.com_rel_stance.T, truth.velocity.T, stance)
+
+    def _store(self, tick, x, v, stance):
+        out = self.sensor.output
+        d = self.d
+        self.x[tick] = x.T
+        self.v[tick] = v.T
+        self.mx[tick] = out[position_rows(d)].T - stance
+        self.mv[tick] = out[velocity_rows(d)].T
+
+    def on_tick(self, stance):
+        def callback(tick, x, v):
+            self._store(tick, x, v, stance)
+
+        return callback
+
+    def result(self):
+        return TickTrace(
+            time=np.arange(self.total) * self.dt,
+            com_rel_stance=self.x,
+            velocity=self.v,
+            measured_com_rel_stance=self.mx,
+            measured_velocity=self.mv,
+        )
