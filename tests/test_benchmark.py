@@ -197,10 +197,10 @@ class NaNPolicy(Policy):
     name = "broken_nan"
 
     def _plan(self, x0, v0, vd):
-        return np.full(self.n, np.nan)
+        return np.full(self.batch, np.nan)
 
-    def plan(self, com_rel_stance, velocity, target_velocity):
-        return np.full(self.n, np.nan)
+    def plan(self, touchdown, *args, **kwargs):  # bypasses the base class's LIP fallback
+        return np.full((self.n, self.axes), np.nan)
 
 
 class RaisingPolicy(Policy):
@@ -212,7 +212,7 @@ class RaisingPolicy(Policy):
         raise RuntimeError("boom")
 
 
-def test_broken_controllers_are_reported_per_seed(tmp_path, monkeypatch):
+def test_broken_controllers_are_reported_per_seed(tmp_path, monkeypatch, capfd):
     monkeypatch.setitem(POLICIES, NaNPolicy.name, NaNPolicy)
     monkeypatch.setitem(POLICIES, RaisingPolicy.name, RaisingPolicy)
     out = tmp_path / "out"
@@ -234,7 +234,9 @@ def test_broken_controllers_are_reported_per_seed(tmp_path, monkeypatch):
             str(out),
         ]
     )
-    assert code == 0
+    assert code == 1  # a batch that raised fails the run (a non-finite placement does not)
+    err = capfd.readouterr().err
+    assert "1 of 3 batches failed" in err and "broken_raise batch" in err and "broken_nan" not in err
     t = table(out)
     by = {c: t[t["controller"] == c] for c in ("lip", "broken_nan", "broken_raise")}
     assert by["lip"]["status"].tolist() == ["ok"] * 3

@@ -6,7 +6,8 @@ Sits above ``experiments`` and ``plots``; nothing below imports it.
 on their own.
 """
 
-from footplace.benchmark.errors import BenchmarkError
+from footplace.benchmark.checks import Limits, check_points
+from footplace.benchmark.errors import BenchmarkError, CorruptPartError
 from footplace.benchmark.execute import DaskExecutor, InProcessExecutor, read_part, write_part
 from footplace.benchmark.points import SWEEP_AXES, ScenarioPoint, SweepAxis, load_points_file, select_points
 from footplace.benchmark.report import PAPER_CASES, leaderboard, summarize, tidy_table
@@ -29,11 +30,14 @@ __all__ = [
     "SWEEP_AXES",
     "BenchmarkError",
     "BenchmarkResult",
+    "CorruptPartError",
     "DaskExecutor",
     "InProcessExecutor",
+    "Limits",
     "ScenarioPoint",
     "SweepAxis",
     "Task",
+    "check_points",
     "leaderboard",
     "load_points_file",
     "plan_tasks",

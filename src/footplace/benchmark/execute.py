@@ -8,24 +8,33 @@ its specification.
 
 Part files (``OUT/parts/<method>-<key>.parquet``) store one task's rows;
 :func:`write_part` writes a temporary file then renames it, so a part is
-either complete or absent, and :func:`read_part` only accepts a part whose
-stored key matches the task's.
+either complete or absent. Its metadata carries the task's key and a
+SHA-256 of its rows (:func:`rows_checksum`); :func:`read_part` accepts a
+part only when both match, and raises :class:`CorruptPartError` for any
+other file there (unreadable, truncated, a flipped bit, another task's), so
+the run recomputes it and says so. Only successful batches are stored.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
+import math
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from footplace.benchmark.errors import BenchmarkError
-from footplace.benchmark.tasks import Task, TaskResult, code_fingerprint, normalize, run_task
+from footplace.benchmark.errors import BenchmarkError, CorruptPartError
+from footplace.benchmark.tasks import COLUMNS, Task, TaskResult, code_fingerprint, normalize, run_task
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "write_part"]
+__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "rows_checksum", "write_part"]
 
 _KEY = b"footplace.task"
+_CHECKSUM = b"footplace.sha256"
 
 
 def _pandas():
@@ -40,17 +49,52 @@ def _pandas():
     return pd
 
 
+def _canonical(value):
+    if value is None or value is getattr(_pandas(), "NA", None):
+        return None
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    if hasattr(value, "item"):  # numpy scalar
+        return _canonical(value.item())
+    return value
+
+
+def rows_checksum(frame) -> str:
+    """SHA-256 of a normalized frame's content: every column, in order, as exact JSON.
+
+    Floats are written by ``repr`` (exact round trip), NaN and missing
+    values by name, so the digest depends on the numbers, not on the file
+    layout that stored them.
+    """
+    frame = normalize(frame)
+    content = {name: [_canonical(v) for v in frame[name].tolist()] for name in COLUMNS}
+    text = json.dumps(content, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def write_part(path: Path, result: TaskResult) -> None:
-    """Store ``result`` at ``path`` atomically (temporary file, then rename)."""
+    """Store ``result`` at ``path`` atomically (temporary file, then rename), with its checksum.
+
+    Raises:
+        BenchmarkError: ``result`` is a failed batch (never stored).
+    """
+    if result.failed:
+        raise BenchmarkError(f"a failed batch is not stored as a part ({path.name}: {result.error})")
     pd = _pandas()
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(normalize(pd.DataFrame(result.rows)), preserve_index=False)
-    table = table.replace_schema_metadata({**(table.schema.metadata or {}), _KEY: result.key.encode()})
+    frame = normalize(pd.DataFrame(result.rows))
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    metadata = {
+        **(table.schema.metadata or {}),
+        _KEY: result.key.encode(),
+        _CHECKSUM: rows_checksum(frame).encode(),
+    }
+    table = table.replace_schema_metadata(metadata)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        pq.write_table(table, tmp)
+        pq.write_table(table, tmp, write_page_checksum=True)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -58,19 +102,34 @@ def write_part(path: Path, result: TaskResult) -> None:
 
 
 def read_part(path: Path, task: Task):
-    """The stored rows of ``task`` as a normalized frame, or None if absent or not this task's."""
-    if not path.is_file():
+    """The stored rows of ``task`` as a normalized frame, or None if there is no part.
+
+    Raises:
+        CorruptPartError: a file is there but is not a valid part of ``task``
+            (unreadable, another task's key, wrong row count, checksum mismatch).
+    """
+    if not path.exists() and not path.is_symlink():
         return None
     _pandas()
     import pyarrow.parquet as pq
 
+    if not path.is_file():
+        raise CorruptPartError(path, "not a regular file")
     try:
-        table = pq.read_table(path)
-    except Exception:  # a damaged part is recomputed
-        return None
-    if (table.schema.metadata or {}).get(_KEY) != task.key.encode() or table.num_rows != task.walkers:
-        return None
-    return normalize(table.to_pandas())
+        table = pq.read_table(path, page_checksum_verification=True)
+        metadata = table.schema.metadata or {}
+        if metadata.get(_KEY) != task.key.encode():
+            raise CorruptPartError(path, "its key is not the task's")
+        if table.num_rows != task.walkers:
+            raise CorruptPartError(path, f"{table.num_rows} rows, the task has {task.walkers}")
+        frame = normalize(table.to_pandas())
+        if metadata.get(_CHECKSUM) != rows_checksum(frame).encode():
+            raise CorruptPartError(path, "checksum mismatch")
+    except CorruptPartError:
+        raise
+    except Exception as exc:  # any damage: unreadable, missing columns, bad types
+        raise CorruptPartError(path, f"unreadable ({type(exc).__name__})") from None
+    return frame
 
 
 def machine_cores() -> int:
@@ -109,6 +168,60 @@ def _quiet(name="distributed", level=logging.CRITICAL):
         logger.setLevel(old)
 
 
+@contextmanager
+def _children_ignore_sigint():
+    """Worker processes started in here ignore Ctrl-C (SIG_IGN is inherited across exec).
+
+    Ctrl-C reaches the whole process group; the client alone handles it and
+    closes the cluster, so the workers print no KeyboardInterrupt tracebacks.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def check_address(address: str) -> str:
+    """``address`` stripped, if Dask can parse it as a scheduler address.
+
+    Raises:
+        BenchmarkError: empty, or not an address (``tcp://host:8786``).
+    """
+    if not isinstance(address, str) or not address.strip():
+        raise BenchmarkError(
+            f"--scheduler={address!r}: must be a Dask scheduler address, e.g. tcp://host:8786"
+        )
+    address = address.strip()
+    try:
+        from distributed.comm import get_address_host_port
+
+        get_address_host_port(address)
+    except ImportError:
+        return address
+    except Exception as exc:
+        raise BenchmarkError(
+            f"--scheduler={address!r}: not a Dask scheduler address: {_first_line(exc)}"
+        ) from None
+    return address
+
+
+def _silence_partial_client(exc: BaseException) -> None:
+    """Mark a Client whose constructor raised as closed, so its ``__del__`` prints nothing later."""
+    tb = exc.__traceback__
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if type(candidate).__name__ == "Client" and hasattr(candidate, "status"):
+            try:
+                candidate.status = "closed"
+            except Exception:  # nothing more to silence
+                pass
+        tb = tb.tb_next
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
@@ -130,7 +243,7 @@ class DaskExecutor:
 
     def __init__(self, *, workers: int | None = None, scheduler: str | None = None, timeout: float = 5.0):
         self.workers = workers if workers is not None else machine_cores()
-        self.scheduler = scheduler
+        self.scheduler = None if scheduler is None else check_address(scheduler)
         self.timeout = float(timeout)
         self.client = None
         self.cluster = None
@@ -155,19 +268,21 @@ class DaskExecutor:
                     try:
                         self.client = Client(self.scheduler, timeout=self.timeout, set_as_default=False)
                     except Exception as exc:
+                        _silence_partial_client(exc)
                         raise BenchmarkError(
                             f"cannot reach the Dask scheduler at {self.scheduler!r}: {_first_line(exc)}"
                         ) from None
             else:
                 try:
-                    self.cluster = LocalCluster(
-                        n_workers=self.workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        dashboard_address=":0",  # no fixed port: other clusters may run
-                        silence_logs=logging.ERROR,
-                    )
+                    with _children_ignore_sigint():
+                        self.cluster = LocalCluster(
+                            n_workers=self.workers,
+                            threads_per_worker=1,
+                            processes=True,
+                            host="127.0.0.1",
+                            dashboard_address=":0",  # no fixed port: other clusters may run
+                            silence_logs=logging.CRITICAL,
+                        )
                     self.client = Client(self.cluster, set_as_default=False)
                 except Exception as exc:
                     raise BenchmarkError(f"cannot start a Dask LocalCluster: {_first_line(exc)}") from None

@@ -131,6 +131,15 @@ class Task:
         """Batch size."""
         return sum(len(s) for s in self.seeds)
 
+    def describe(self) -> str:
+        """The batch in words: ``lip batch lip-1a2b… (case1 seeds 0-2, case2 seeds 0-2)``."""
+        spans = []
+        for point, seeds in zip(self.points, self.seeds, strict=True):
+            span = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
+            spans.append(f"{point.name} seeds {span}")
+        shown = ", ".join(spans[:3]) + (f", … {len(spans) - 3} more" if len(spans) > 3 else "")
+        return f"{self.method} batch {self.part_name.removesuffix('.parquet')} ({shown})"
+
     @property
     def part_name(self) -> str:
         """File name of the task's results under ``OUT/parts/``."""
@@ -145,11 +154,20 @@ class TaskResult:
         key: the task's key.
         fingerprint: :func:`code_fingerprint` on the worker.
         rows: column → list, one entry per walker (see :data:`COLUMNS`).
+        error: ``""``, or the exception that failed the batch (then every
+            row has status ``error``; such a result is never stored as a
+            part, so a rerun retries it).
     """
 
     key: str
     fingerprint: str
     rows: dict
+    error: str = ""
+
+    @property
+    def failed(self) -> bool:
+        """The batch raised: its rows are error rows, not results."""
+        return bool(self.error)
 
 
 def _task_key(method: str, units) -> str:
@@ -177,7 +195,9 @@ def _batch_signature(point: ScenarioPoint, method: str):
     )
 
 
-def plan_tasks(points, methods, seeds, *, batch_size: int = DEFAULT_BATCH_SIZE) -> list[Task]:
+def plan_tasks(
+    points, methods, seeds, *, batch_size: int = DEFAULT_BATCH_SIZE, max_batch_steps: int | None = None
+) -> list[Task]:
     """Split ``points × methods × seeds`` into batch tasks.
 
     Per method, points that can share a batch are grouped; each group's
@@ -190,17 +210,24 @@ def plan_tasks(points, methods, seeds, *, batch_size: int = DEFAULT_BATCH_SIZE) 
         methods: policy names.
         seeds: the walker seeds run on every point.
         batch_size: walkers per task aimed at.
+        max_batch_steps: at most this many walker-steps (walkers × walker.steps)
+            per task, which bounds a batch's memory: a group of long runs is
+            cut into smaller batches (the numbers do not change). None: no bound.
     """
     seeds = tuple(int(s) for s in seeds)
-    chunks = [seeds[i : i + batch_size] for i in range(0, len(seeds), batch_size)]
     tasks = []
     for method in methods:
         groups: dict[tuple, list] = {}
         for point in points:
-            groups.setdefault(_batch_signature(point, method), []).extend((point, c) for c in chunks)
-        for units in groups.values():
+            groups.setdefault(_batch_signature(point, method), []).append(point)
+        for signature, group in groups.items():
+            size = batch_size
+            if max_batch_steps is not None:
+                size = max(1, min(size, max_batch_steps // max(int(signature[2]), 1)))
+            chunks = [seeds[i : i + size] for i in range(0, len(seeds), size)]
+            units = [(point, c) for point in group for c in chunks]
             total = sum(len(c) for _, c in units)
-            count = math.ceil(total / batch_size)
+            count = math.ceil(total / size)
             target = total / count
             parts: list[list] = [[] for _ in range(count)]
             done = 0
@@ -250,8 +277,10 @@ def run_task(task: Task) -> TaskResult:
     """Simulate ``task`` as one batch and evaluate every walker.
 
     Never raises for a controller's fault: a walker frozen for a non-finite
-    placement gets status ``nonfinite``; an exception from the batch gives
-    every walker of it status ``error`` and the exception's message.
+    placement gets status ``nonfinite`` (the one per-seed status a run
+    reports without failing); an exception from the batch (a controller
+    bug, a MemoryError) gives a *failed* result: every walker of it status
+    ``error`` and the exception's message, and :attr:`TaskResult.error` set.
     """
     scenarios = [point.scenario for point, seeds in zip(task.points, task.seeds, strict=True) for _ in seeds]
     seeds = np.array([s for chunk in task.seeds for s in chunk], dtype=np.int64)
@@ -260,8 +289,9 @@ def run_task(task: Task) -> TaskResult:
             batch = build_batch(scenarios, task.method, seeds=seeds)
             log = run_batch(batch)
             metrics = evaluate(log, events=batch.push_times)
-    except Exception as exc:  # a controller bug must not end the sweep
-        return TaskResult(task.key, code_fingerprint(), error_rows(task, f"{type(exc).__name__}: {exc}"))
+    except Exception as exc:  # a controller bug must not end the sweep, but fails the run
+        message = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return TaskResult(task.key, code_fingerprint(), error_rows(task, message), error=message)
     rows = _context_rows(task)
     rows["status"] = [STATUS.get(int(code), f"status {int(code)}") for code in log.status[-1]]
     rows["error"] = [""] * task.walkers
