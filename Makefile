@@ -1,34 +1,51 @@
 # The two commands a user needs: `make reproduce` and `make test`.
-# Each creates the local virtual environment .venv and installs what it needs.
+# Each creates the local virtual environment .venv from scratch if it is missing
+# and installs from PyPI only what it needs:
+#   make reproduce  footplace itself (numpy, matplotlib)
+#   make test       footplace with the dev, benchmark, mujoco and docs extras
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= results
-STAMP := $(VENV)/.installed
+BASE_STAMP := $(VENV)/.installed-base
+TEST_STAMP := $(VENV)/.installed-test
+SITE ?= build/site
 
-.PHONY: test test-slow reproduce bench lint clean venv
+.PHONY: test test-slow reproduce docs bench lint clean venv
 
-venv: $(STAMP)
+venv: $(TEST_STAMP)
 
-$(STAMP): pyproject.toml
+$(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev,benchmark]'
-	touch $(STAMP)
 
-test: $(STAMP)
+# What `make reproduce` needs: the package and its two dependencies.
+$(BASE_STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet -e .
+	touch $@
+
+# Everything the tests and `make docs` use (a superset of the above).
+$(TEST_STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,docs]'
+	touch $@ $(BASE_STAMP)
+
+test: $(TEST_STAMP)
 	$(PY) -m pytest -q
 
-test-slow: $(STAMP)
+test-slow: $(TEST_STAMP)
 	$(PY) -m pytest -q -m slow
 
-reproduce: $(STAMP)
+reproduce: $(BASE_STAMP)
 	$(VENV)/bin/footplace reproduce --out $(OUT)
 
-bench: $(STAMP)
+# API reference from the docstrings plus the docs/ pages; any warning fails the build.
+docs: $(TEST_STAMP)
+	$(PY) -m mkdocs build --strict --quiet --site-dir $(SITE)
+
+bench: $(TEST_STAMP)
 	$(PY) benchmarks/run_all.py
 
-lint: $(STAMP)
+lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
 
 clean:

@@ -1,6 +1,7 @@
 """The command line: outputs, and one-line errors with exit status 2."""
 
 import json
+import re
 import runpy
 import sys
 from pathlib import Path
@@ -86,7 +87,7 @@ def test_the_readme_control_loop_snippet_runs_and_reaches_the_target():
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
     assert float(namespace["v0"][0]) == pytest.approx(0.4996, abs=1e-4)  # the README's number
-    assert float(namespace["policy"].alpha[0, 2]) < -0.05  # α3 absorbed the 1 cm bias
+    assert float(namespace["policy"].alpha[0, 0, 2]) < -0.05  # α3 absorbed the 1 cm bias (n, d, 3)
     # the README's comparison: the fixed LIP model in the same loop ends at 0.38 m/s
     lip_code = "from footplace.control import LipPolicy\n" + code.replace(
         "OnlineEstimationPolicy(", "LipPolicy("
@@ -115,3 +116,95 @@ def test_policy_options_can_be_set_and_are_checked_by_the_policy(capsys):
     assert "k_fp" in capsys.readouterr().err
     assert main([*argv, "--set", "policy.k_fp=1"]) == 2
     assert "policy.METHOD.OPTION" in capsys.readouterr().err
+
+
+def _readme_section(title: str) -> str:
+    return (ROOT / "README.md").read_text().split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def _sh_blocks(text: str) -> list[str]:
+    return [block.split("```", 1)[0] for block in text.split("```sh\n")[1:]]
+
+
+def _help(*argv) -> str:
+    from footplace.cli import _parser
+
+    parser = _parser()
+    if argv:
+        parser = next(a for a in parser._actions if a.dest == "command").choices[argv[0]]
+    return parser.format_help()
+
+
+def _options(text: str) -> set[str]:
+    return set(re.findall(r"--[a-z][a-z-]*[a-z]", text))
+
+
+@pytest.mark.parametrize("doc", ["README.md", "docs/benchmark.md"])
+def test_documented_commands_and_options_agree_with_help(doc):
+    text = (ROOT / doc).read_text()
+    lines = []  # one per command, continuation lines (indented) joined
+    for block in _sh_blocks(text):
+        for line in block.splitlines():
+            if line.startswith("footplace "):
+                lines.append(line.split("#")[0])
+            elif line.startswith(" ") and lines:
+                lines[-1] += " " + line.split("#")[0]
+    assert lines
+    for line in lines:
+        words = line.split()
+        command = words[1]
+        if command.startswith("--"):
+            assert command in _options(_help()), line
+            continue
+        known = _options(_help(command))
+        for option in _options(" ".join(words[2:])):
+            assert option in known, (doc, line, option)
+
+
+def test_the_readme_lists_every_subcommand():
+    commands = {
+        w.split()[1] for w in _sh_blocks(_readme_section("Command line"))[0].splitlines() if w.strip()
+    }
+    choices = next(
+        a for a in __import__("footplace.cli").cli._parser()._actions if a.dest == "command"
+    ).choices
+    assert set(choices) <= commands
+
+
+def test_the_readme_simulate_examples_teach(capsys):
+    """The README's examples walk, and what the README says about them holds."""
+    examples = [line.split()[1:] for line in _sh_blocks(_readme_section("Command line"))[1].splitlines()]
+    assert len(examples) == 3
+    for argv in examples:
+        assert main([*argv, "--json"]) == 0
+        result = json.loads(capsys.readouterr().out)
+        assert result["falls"] == 0 and result["sse_true"] < 0.05, argv
+    section = _readme_section("Command line")
+    quoted = re.search(r"`sse_true: (\S+) m/s`", section).group(1)
+    assert main(examples[1]) == 0  # case3 online: the README quotes its human output
+    assert f"sse_true: {quoted} m/s" in capsys.readouterr().out
+    step = int(re.search(r"falls in step (\d+)", section).group(1))
+    assert (
+        main(["simulate", "--scenario", "case2", "--method", "online", "--set", "walker.com_height=0.9"]) == 0
+    )
+    assert f"FELL in step {step} of 60" in capsys.readouterr().out
+
+
+def test_packaging_metadata():
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert "[mujoco]" not in project and "mujoco" in project["optional-dependencies"]
+    license_text = (ROOT / "LICENSE").read_text()
+    assert license_text.startswith("MIT License") and "2026 footplace developers" in license_text
+    citation = (ROOT / "CITATION.cff").read_text()
+    assert "cff-version: 1.2.0" in citation
+    assert "Robust Foot Placement Control for Dynamic Walking using Online Parameter Estimation" in citation
+    for family in ("Li", "Chatzinikolaidis", "Yang", "Vijayakumar"):
+        assert f"family-names: {family}" in citation
+    from importlib.metadata import version
+
+    import footplace
+
+    assert version("footplace") == footplace.__version__

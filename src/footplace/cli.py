@@ -1,51 +1,220 @@
 """The ``footplace`` command line.
 
+    footplace --version
     footplace reproduce [--out DIR]
-    footplace simulate --scenario NAME_OR_FILE.toml --method lip|online
-                       [--set KEY=VALUE ...] [--json] [--plot FILE]
+    footplace simulate --scenario NAME_OR_FILE.toml --method NAME
+                       [--set KEY=VALUE ...] [--seed N] [--json] [--plot FILE.png|.svg|.pdf]
     footplace scenarios
+    footplace controllers
     footplace calibrate
     footplace benchmark [--scenarios GLOB] [--methods NAME,...] [--seeds N] [--out DIR]
                         [--workers N | --scheduler ADDRESS] [--set KEY=VALUE ...] [--no-progress]
 
-A user error (bad value, unknown name, malformed file) prints one line and
-exits with status 2; no traceback.
+A user error (bad value, unknown name, malformed file, an output path that
+cannot be written) prints one line and exits with status 2, before any work
+where it can be known before; no traceback. An unknown name close to a known
+one is answered with "did you mean". Ctrl-C prints one line and exits with
+status 130. ``reproduce`` writes into a temporary folder beside ``--out`` and
+moves the files into place at the end, so it writes all of them or none.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import os
+import re
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import NoReturn
 
-from footplace.errors import FootplaceError
+from footplace import __version__
+from footplace.errors import ConfigError, FootplaceError, UnknownNameError
 
 __all__ = ["main"]
 
+PLOT_FORMATS = (".png", ".svg", ".pdf")
+"""File endings ``simulate --plot`` accepts; the ending picks the format."""
+
+
+# -- output paths: checked before any work, written all or nothing ---------
+def _default_mode(mode: int) -> int:
+    """``mode`` under the process umask (what ``open``/``mkdir`` would have given)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mode & ~mask
+
+
+class _OutputFolder:
+    """A folder of outputs staged in a temporary folder beside ``--out``.
+
+    The staging folder is a hidden sibling of a new target (renamed onto it
+    at the end), or a hidden folder inside an existing one (its files moved
+    into place with :func:`os.replace`, after checking that none of them
+    would land on a directory); the same filesystem either way, so every
+    move is a rename. Construction checks the target and creates the staging folder, so an
+    unusable target (a file, ``/dev/null``, a missing or read-only parent)
+    fails before any work. :meth:`commit` moves the staged files into
+    place; :meth:`discard` removes whatever is left of the staging folder.
+    """
+
+    def __init__(self, option: str, value: str) -> None:
+        self.option, self.value = option, value
+        self.target = Path(value)
+        if self.target.exists() and not self.target.is_dir():
+            self._fail("exists and is not a directory")
+        parent = self.target.parent
+        if not self.target.is_dir():
+            if not parent.exists():
+                self._fail(f"its parent folder {str(parent)!r} does not exist")
+            if not parent.is_dir():
+                self._fail(f"{str(parent)!r} is not a directory")
+        home = self.target if self.target.is_dir() else parent
+        try:
+            self.stage = Path(tempfile.mkdtemp(prefix=f".{self.target.name or 'out'}.tmp-", dir=home))
+        except OSError as exc:
+            self._fail(f"cannot write there ({exc.strerror or exc})")
+
+    def _fail(self, reason: str) -> NoReturn:
+        raise ConfigError(self.option, self.value, reason)
+
+    def commit(self, staged) -> list[Path]:
+        """Move the ``staged`` files (paths inside :attr:`stage`) into the target → final paths."""
+        names = [Path(p).relative_to(self.stage) for p in staged]
+        try:
+            if not self.target.exists():
+                os.chmod(self.stage, _default_mode(0o777))  # mkdtemp made it private
+                os.rename(self.stage, self.target)
+            else:
+                for name in names:
+                    if (self.target / name).is_dir():
+                        self._fail(f"{str(self.target / name)!r} is a directory; nothing was written")
+                for name in names:
+                    os.replace(self.stage / name, self.target / name)
+        except OSError as exc:
+            self._fail(f"cannot move the outputs into place ({exc.strerror or exc})")
+        return [self.target / name for name in names]
+
+    def discard(self) -> None:
+        """Remove the staging folder (a no-op after a commit that renamed it)."""
+        if self.stage.exists() and self.stage != self.target:
+            shutil.rmtree(self.stage, ignore_errors=True)
+
+
+def _check_plot_path(value: str) -> Path:
+    """The ``--plot`` file, refused before any work if it cannot be written."""
+    path = Path(value)
+    if path.is_dir():
+        raise ConfigError("--plot", value, "is a directory; give a file name such as v.png")
+    if path.suffix.lower() not in PLOT_FORMATS:
+        raise ConfigError(
+            "--plot", value, f"must end in {', '.join(PLOT_FORMATS)} (the ending picks the format)"
+        )
+    if path.exists() and not path.is_file():
+        raise ConfigError("--plot", value, "exists and is not a regular file")
+    parent = path.parent
+    if not parent.exists():
+        raise ConfigError("--plot", value, f"folder {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise ConfigError("--plot", value, f"{str(parent)!r} is not a directory")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError("--plot", value, f"folder {str(parent)!r} is not writable")
+    return path
+
+
+def _save_figure(fig, path: Path) -> None:
+    """``fig`` to ``path`` through a temporary file beside it (no half-written plot)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=90, format=path.suffix.lower()[1:])
+        os.chmod(tmp, _default_mode(0o666))  # mkstemp made it private
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise ConfigError("--plot", str(path), f"cannot write ({exc.strerror or exc})") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
 
 def _reproduce(args) -> int:
-    from footplace.experiments import run_table_one
-    from footplace.plots import write_figures
+    out = _OutputFolder("--out", args.out)  # before any work
+    try:
+        from footplace.experiments import run_table_one
+        from footplace.plots import write_figures
 
-    start = time.perf_counter()
-    table = run_table_one(trace=True)
-    out = Path(args.out)
-    files = table.write(out) + write_figures(table, out)
+        start = time.perf_counter()
+        table = run_table_one(trace=True)
+        try:
+            staged = table.write(out.stage) + write_figures(table, out.stage)
+        except OSError as exc:
+            raise ConfigError(
+                "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
+            ) from None
+        files = out.commit(staged)
+    finally:
+        out.discard()
     print("Table I reproduced (measured = what the robot's sensors report; true = ground truth):\n")
     print(table.to_markdown())
     print(f"wrote {', '.join(str(f) for f in files)} in {time.perf_counter() - start:.2f} s")
     return 0
 
 
+# -- simulate ----------------------------------------------------------------
+def _number(value: float) -> str:
+    """A rounded number: three significant digits, exponent form below 0.01."""
+    if value == 0:
+        return "0"
+    if abs(value) < 1e-2 or abs(value) >= 1e4:
+        return f"{value:.2e}"
+    return f"{value:.3g}"
+
+
+def _vector(values) -> str:
+    return "[" + ", ".join(_number(v) for v in values) + "]"
+
+
+_FALL_REASONS = {
+    1: "the COM left the walker's reach (|COM − stance foot| > walker.reach = {reach:g} m)",
+    2: "the controller returned a non-finite placement",
+}
+
+
+def _fall(log, scenario) -> tuple[int | None, float | None, str | None]:
+    """(step, time [s], reason) of walker 0's fall, or Nones if it kept walking.
+
+    ``step`` counts from 1; ``time`` is the end of that step.
+    """
+    if not bool(log.fallen[0]):
+        return None, None, None
+    row = int(log.fall_step[0])
+    code = int(log.status[row, 0])
+    reason = _FALL_REASONS.get(code, f"status {code}").format(reach=scenario.walker.reach)
+    return row + 1, float(log.time_end[row]), reason
+
+
+def _final_coefficients(coefficients) -> list[float]:
+    """Walker 0's last coefficients, ``(steps, n, 3)`` or the sagittal axis of ``(steps, n, d, 3)``."""
+    final = coefficients[-1, 0]
+    if final.ndim == 2:
+        final = final[0]
+    return [float(c) for c in final]
+
+
 def _simulate(args) -> int:
+    plot = _check_plot_path(args.plot) if args.plot else None  # before any work
     from footplace.experiments import evaluate, load_scenario, simulate
     from footplace.models import nominal_alpha, nominal_beta
 
-    scenario = load_scenario(args.scenario).with_overrides(args.set or [])
-    log = simulate(scenario, args.method, trace=bool(args.plot))
+    overrides = list(args.set or []) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    scenario = load_scenario(args.scenario).with_overrides(overrides)
+    log = simulate(scenario, args.method, trace=plot is not None)
     metrics = evaluate(log).row(0)
+    fall_step, fall_time, fall_reason = _fall(log, scenario)
     result = {
         "scenario": scenario.name,
         "method": args.method,
@@ -54,23 +223,64 @@ def _simulate(args) -> int:
         "convergence_time": metrics["convergence_time"],
         "placement_error": metrics["placement_error"],
         "falls": int(metrics["fell"]),
-        "alpha": [float(a) for a in log.alpha[-1, 0]],
-        "beta": [float(b) for b in log.beta[-1, 0]],
+        "fall_step": fall_step,
+        "fall_time": fall_time,
+        "fall_reason": fall_reason,
+        "alpha": _final_coefficients(log.alpha),
+        "beta": _final_coefficients(log.beta),
         "alpha0": nominal_alpha(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "beta0": nominal_beta(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "steps": scenario.walker.steps,
     }
-    if args.plot:
+    if plot is not None:
         from footplace.plots import figure_run
 
-        fig = figure_run(log, args.method, f"{scenario.name}: {args.method}")
-        fig.savefig(args.plot, dpi=90)
+        _save_figure(figure_run(log, args.method, f"{scenario.name}: {args.method}"), plot)
     if args.json:
         print(json.dumps(result))
     else:
-        for key, value in result.items():
-            print(f"{key:>18}: {value}")
+        _print_result(result, scenario, log)
+        if plot is not None:
+            print(f"{'plot':>18}: {plot}")
     return 0
+
+
+def _print_result(result: dict, scenario, log) -> None:
+    """The human form of ``simulate``: rounded, with units; a fall as a fall."""
+    fell = result["fall_step"] is not None
+
+    def metric(key, unit):
+        return "– (fell)" if fell or result[key] is None else f"{_number(result[key])} {unit}"
+
+    if fell:
+        walked = (
+            f"FELL in step {result['fall_step']} of {result['steps']} (by t = {result['fall_time']:.3g} s): "
+        )
+        walked += result["fall_reason"]
+    else:
+        walked = f"{result['steps']} steps ({float(log.time_end[-1]):.3g} s) without a fall"
+    if fell:
+        converged = "– (fell)"
+    elif result["convergence_time"] is None:
+        converged = "never (the true error did not settle within ±1 cm/s)"
+    else:
+        converged = f"{_number(result['convergence_time'])} s"
+    rows = [
+        (
+            "scenario",
+            f"{result['scenario']}" + (f" ({scenario.description})" if scenario.description else ""),
+        ),
+        ("method", result["method"]),
+        ("walked", walked),
+        ("sse_true", metric("sse_true", "m/s") + "  (true steady-state |ẋ_f − ẋ_d|)"),
+        ("sse_measured", metric("sse_measured", "m/s") + "  (as the robot's sensors report it)"),
+        ("convergence_time", converged),
+        ("placement_error", metric("placement_error", "m")),
+        ("alpha", f"{_vector(result['alpha'])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"),
+        ("beta", f"{_vector(result['beta'])}  [s, s, m]; nominal {_vector(result['beta0'])}"),
+    ]
+    for key, value in rows:
+        print(f"{key:>18}: {value}")
 
 
 def _calibrate(args) -> int:
@@ -94,6 +304,22 @@ def _scenarios(args) -> int:
     return 0
 
 
+def _summary(cls) -> str:
+    """First line of a class docstring, Sphinx roles (``:class:`X```) reduced to their text."""
+    doc = (cls.__doc__ or "").strip().splitlines()
+    line = doc[0].strip() if doc else ""
+    return re.sub(r":\w+:`~?([^`]+)`", r"\1", line)
+
+
+def _controllers(args) -> int:
+    from footplace.control import POLICIES
+
+    width = max(len(name) for name in POLICIES)
+    for name, cls in POLICIES.items():
+        print(f"{name:<{width}}  {_summary(cls)}  [{cls.__module__}]")
+    return 0
+
+
 def _benchmark(args) -> int:
     from footplace.benchmark import run_benchmark
 
@@ -109,17 +335,31 @@ def _benchmark(args) -> int:
             batch_size=args.batch_size,
             connect_timeout=args.connect_timeout,
             progress=not args.no_progress,
+            limits=args.limit or [],
         )
     except KeyboardInterrupt:
         print(f"footplace: interrupted; rerun the same command to resume ({args.out}/parts)", file=sys.stderr)
         return 130
     print(result.leaderboard)
-    lost = f", {result.lost} lost (rerun to retry)" if result.lost else ""
+    corrupt = f", {result.corrupt} corrupt parts recomputed" if result.corrupt else ""
+    failed = f", {len(result.failed)} FAILED" if result.failed else ""
     files = ", ".join(str(f) for f in result.files)
     print(
         f"{len(result.table)} runs in {result.tasks} batches ({result.computed} computed, "
-        f"{result.resumed} resumed{lost}) on {result.executor} in {result.elapsed:.1f} s; wrote {files}"
+        f"{result.resumed} resumed{corrupt}{failed}) on {result.executor} in {result.elapsed:.1f} s; "
+        f"wrote {files}"
     )
+    if result.failed:
+        print(
+            f"footplace: error: {len(result.failed)} of {result.tasks} batches failed (error rows, "
+            "no part stored; rerun the same command to retry them):",
+            file=sys.stderr,
+        )
+        for line in result.failed[:10]:
+            print(f"  {line}", file=sys.stderr)
+        if len(result.failed) > 10:
+            print(f"  … {len(result.failed) - 10} more in {args.out}/run.json", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -127,29 +367,50 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="footplace", description="Robust foot-placement control for walking robots."
     )
+    parser.add_argument("--version", action="version", version=f"footplace {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("reproduce", help="run the paper's Table I and write table.* and fig3..fig7.png")
-    p.add_argument("--out", default="results", help="output directory (default: results)")
+    p.add_argument(
+        "--out",
+        default="results",
+        metavar="DIR",
+        help="output directory (default: results); written all or nothing, its parent must exist",
+    )
     p.set_defaults(run=_reproduce)
 
     p = sub.add_parser("simulate", help="run one scenario with one method")
     p.add_argument(
         "--scenario", required=True, help="shipped scenario name (see `footplace scenarios`) or a .toml file"
     )
-    p.add_argument("--method", required=True, help="policy name, e.g. lip or online")
     p.add_argument(
-        "--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. walker.com_height=0.9"
+        "--method", required=True, help="controller name (see `footplace controllers`), e.g. lip or online"
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="write a velocity plot (PNG)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a field, e.g. sensor.snr_db=40 or policy.online.k_fp=4 (repeatable)",
+    )
+    p.add_argument("--seed", type=int, metavar="N", help="the scenario's seed (same as --set seed=N)")
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object (raw numbers, null if undefined)"
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help=f"write a velocity plot; the ending ({', '.join(PLOT_FORMATS)}) picks the format",
+    )
     p.set_defaults(run=_simulate)
 
     p = sub.add_parser("calibrate", help="re-derive the sensor filter's time constant (Table I, Case 2, LIP)")
     p.set_defaults(run=_calibrate)
 
-    p = sub.add_parser("scenarios", help="list the shipped scenarios")
+    p = sub.add_parser("scenarios", help="list the shipped scenarios with their descriptions")
     p.set_defaults(run=_scenarios)
+
+    p = sub.add_parser("controllers", help="list the registered controllers: name, summary, module")
+    p.set_defaults(run=_controllers)
 
     p = sub.add_parser(
         "benchmark",
@@ -168,12 +429,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="controllers, repeatable or comma-separated (default: every registered controller)",
     )
-    p.add_argument("--seeds", type=int, default=100, help="seeds per scenario and controller (default: 100)")
+    p.add_argument(
+        "--seeds", type=float, default=100, help="seeds per scenario and controller (default: 100)"
+    )
     p.add_argument("--out", default="benchmark-results", help="output directory (default: benchmark-results)")
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=int,
+        type=float,
         default=None,
         help="Dask LocalCluster worker processes (default: one per core); 0 runs in this process",
     )
@@ -181,7 +444,9 @@ def _parser() -> argparse.ArgumentParser:
         "--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler, e.g. tcp://host:8786"
     )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field of every scenario")
-    p.add_argument("--batch-size", type=int, default=1000, help="walkers per batch aimed at (default: 1000)")
+    p.add_argument(
+        "--batch-size", type=float, default=1000, help="walkers per batch aimed at (default: 1000)"
+    )
     p.add_argument(
         "--connect-timeout",
         type=float,
@@ -190,18 +455,53 @@ def _parser() -> argparse.ArgumentParser:
         help="how long to wait for the scheduler (default: 5)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--limit",
+        action="append",
+        metavar="NAME=VALUE",
+        help="raise a resource limit, e.g. ticks=1e8, seeds, runs, run_bytes, batch_steps, workers",
+    )
     p.set_defaults(run=_benchmark)
     return parser
 
 
+def _did_you_mean(exc: UnknownNameError) -> str:
+    """The message of ``exc`` with the closest known name suggested, if one is close."""
+    if not isinstance(exc.name, str):
+        return str(exc)
+    close = difflib.get_close_matches(exc.name, [k for k in exc.known if isinstance(k, str)], n=1, cutoff=0.6)
+    if not close:
+        return str(exc)
+    return f"unknown {exc.kind} {exc.name!r}; did you mean {close[0]!r}? known: {', '.join(exc.known)}"
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``footplace`` console script."""
+    """Entry point of the ``footplace`` console script.
+
+    Returns:
+        0 on success, 2 for a user error (one line on stderr), 130 on Ctrl-C.
+    """
     args = _parser().parse_args(argv)
     try:
-        return args.run(args)
-    except FootplaceError as exc:
-        print(f"footplace: error: {exc}", file=sys.stderr)
-        return 2
+        try:
+            status = args.run(args)
+            sys.stdout.flush()  # a closed pipe (``| head``) surfaces here, not at exit
+            return status
+        except UnknownNameError as exc:
+            print(f"footplace: error: {_did_you_mean(exc)}", file=sys.stderr)
+            return 2
+        except FootplaceError as exc:
+            print(f"footplace: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"footplace: interrupted ({args.command}); nothing more was written", file=sys.stderr)
+            return 130
+    except BrokenPipeError:
+        # The reader went away (``footplace scenarios | head``): stop quietly.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return 141  # 128 + SIGPIPE, as a shell reports a command killed by a closed pipe
 
 
 if __name__ == "__main__":  # pragma: no cover
