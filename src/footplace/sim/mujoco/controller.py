@@ -1,0 +1,139 @@
+"""The biped's low-level walking controller, vectorised over ``n`` walkers in numpy.
+
+Every tick, from the state after ``mj_step1`` (positions, velocities and the
+position/velocity sensors current), it sets each actuated joint's servo
+target u, and its feed-forward force, for MuJoCo's servos to hold during
+``mj_step2``:
+
+* Stance knee holds the whole-body COM height z_c. With c = −r_z/|r| the
+  cosine of the stance leg (r = foot − hip) from the vertical, the knee force
+  is F = k_p (z_c − z)/c − k_d ż/c + M_sup g / c, M_sup = M − m_shank − m_foot
+  (servo u = q + (z_c − z)/c; the feed-forward carries the rest).
+* Stance hip keeps the torso upright: τ = k_p θ + k_d θ̇ − τ_swing about
+  pitch (θ the torso pitch, world y) and likewise about roll (3D); the
+  reaction −τ on the torso is then −k_p θ − k_d θ̇ whatever the swing hip
+  does (τ_swing its servo torque of the last tick).
+* Swing leg follows the foot trajectory of :class:`~footplace.sim.mujoco.GaitSpec`
+  by inverse kinematics of the roll-pitch-prismatic leg. In the torso frame
+  the foot relative to the hip is r = L (−sin p, cos p sin ρ, −cos p cos ρ)
+  (p hip pitch, ρ hip roll, L = leg_length + knee), so
+  L = |r|, p = atan2(−r_x, sqrt(r_y² + r_z²)), ρ = atan2(r_y, −r_z), and,
+  with e_p = ∂u/∂p (unit) and e_ρ = ∂u/∂ρ (norm cos p),
+  L̇ = ṙ·u, ṗ = ṙ·e_p / L, ρ̇ = ṙ·e_ρ / (L cos² p).
+  Feed-forward: k_d q̇_des plus the leg's gravity torque (leg COM at ℓ_c u
+  from the hip), −m g ℓ_c u_x about pitch, m g ℓ_c u_y about roll,
+  (m_shank + m_foot) g u_z along the knee.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["leg_ik", "min_jerk", "swing_height", "torso_attitude"]
+
+
+def min_jerk(phase):
+    """Min-jerk blend b(σ) = 10σ³ − 15σ⁴ + 6σ⁵ and db/dσ = 30σ²(1 − σ)², σ clipped to [0, 1].
+
+    Args:
+        phase: σ, a float or an array [–].
+    """
+    if isinstance(phase, float):
+        s = min(max(phase, 0.0), 1.0)
+    else:
+        s = np.clip(phase, 0.0, 1.0)
+    s2 = s * s
+    return s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - s) ** 2
+
+
+def swing_height(t, land_time, foot_radius, clearance, landing_speed):
+    """Swing-foot centre height and its rate, the vertical profile of :class:`GaitSpec` [m], [m/s].
+
+    z = r + h · 64σ³(1 − σ)³ + v T σ²(1 − σ), σ = t / T (T = ``land_time``),
+    so z(0) = z(1) = r, ż(0) = 0, ż(1) = −v; then z = r − v (t − T) for
+    t > T, bounded below by r − 0.02.
+
+    Args:
+        t: time since the step began [s], a float.
+        land_time: nominal contact time T [s].
+        foot_radius: r [m].
+        clearance: h [m].
+        landing_speed: v [m/s], the descent speed at σ = 1.
+    """
+    if t > land_time:
+        z = max(foot_radius - landing_speed * (t - land_time), foot_radius - 0.02)
+        return z, (-landing_speed if z > foot_radius - 0.02 else 0.0)
+    s = max(t / land_time, 0.0)
+    one = 1.0 - s
+    vt = landing_speed * land_time
+    z = foot_radius + clearance * 64.0 * (s * one) ** 3 + vt * s * s * one
+    dz = (clearance * 192.0 * (s * one) ** 2 * (1.0 - 2.0 * s) + vt * s * (2.0 - 3.0 * s)) / land_time
+    return z, dz
+
+
+def leg_ik(r, r_dot):
+    """Joint positions and rates placing the foot at ``r`` from the hip, torso frame.
+
+    Args:
+        r: foot − hip in the torso frame, ``(n, 3)`` [m].
+        r_dot: its rate, ``(n, 3)`` [m/s].
+
+    Returns:
+        ``(roll, pitch, length, roll_rate, pitch_rate, length_rate)``, each
+        ``(n,)`` [rad], [m], [rad/s], [m/s] (module docstring).
+    """
+    x, y, z = r[:, 0], r[:, 1], r[:, 2]
+    lateral = np.sqrt(y * y + z * z)  # L cos p
+    length = np.sqrt(x * x + lateral * lateral)
+    pitch = np.arctan2(-x, lateral)
+    roll = np.arctan2(y, -z)
+    cp, sp = lateral / length, -x / length
+    sr, cr = y / lateral, -z / lateral
+    vx, vy, vz = r_dot[:, 0], r_dot[:, 1], r_dot[:, 2]
+    length_rate = -sp * vx + cp * sr * vy - cp * cr * vz
+    pitch_rate = (-cp * vx - sp * sr * vy + sp * cr * vz) / length
+    roll_rate = (cr * vy + sr * vz) / (length * cp)
+    return roll, pitch, length, roll_rate, pitch_rate, length_rate
+
+
+def _quaternion_map():
+    """(16, 9): R.ravel() = (q ⊗ q).ravel() @ M for a unit quaternion q = (w, x, y, z)."""
+    m = np.zeros((4, 4, 3, 3))
+    w, x, y, z = range(4)
+    # R = I(w² + x² + y² + z²) − 2 (y² + z²) ... written entry by entry as quadratic forms
+    entries = {
+        (0, 0): {(w, w): 1, (x, x): 1, (y, y): -1, (z, z): -1},
+        (0, 1): {(x, y): 2, (w, z): -2},
+        (0, 2): {(x, z): 2, (w, y): 2},
+        (1, 0): {(x, y): 2, (w, z): 2},
+        (1, 1): {(w, w): 1, (x, x): -1, (y, y): 1, (z, z): -1},
+        (1, 2): {(y, z): 2, (w, x): -2},
+        (2, 0): {(x, z): 2, (w, y): -2},
+        (2, 1): {(y, z): 2, (w, x): 2},
+        (2, 2): {(w, w): 1, (x, x): -1, (y, y): -1, (z, z): 1},
+    }
+    for (i, j), terms in entries.items():
+        for (a, b), c in terms.items():
+            m[a, b, i, j] = c
+    return m.reshape(16, 9)
+
+
+_QUATERNION_MAP = _quaternion_map()
+
+
+def torso_attitude(quat):
+    """Torso rotation matrix, pitch and roll from unit quaternions (w, x, y, z).
+
+    R is the quadratic form of q (R₀₀ = w² + x² − y² − z², R₀₂ = 2(xz + wy), ...);
+    pitch θ = atan2(R₀₂, R₂₂) (about y, positive leaning forward), roll
+    ψ = atan2(−R₁₂, R₂₂) (about x); exact for a pure pitch or a pure roll.
+
+    Args:
+        quat: ``(n, 4)``.
+
+    Returns:
+        ``(R (n, 3, 3), pitch (n,), roll (n,))`` [–], [rad], [rad].
+    """
+    outer = (quat[:, :, None] * quat[:, None, :]).reshape(len(quat), 16)
+    rot = (outer @ _QUATERNION_MAP).reshape(len(quat), 3, 3)
+    return rot, np.arctan2(rot[:, 0, 2], rot[:, 2, 2]), np.arctan2(-rot[:, 1, 2], rot[:, 2, 2])
