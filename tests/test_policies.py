@@ -76,7 +76,7 @@ def assert_state_equal(before, after):
     step_time=st.floats(0.2, 0.8),
 )
 def test_lip_policy_is_deadbeat_with_exact_model(x0, v0, target, com_height, step_time):
-    policy = LipPolicy(com_height=com_height, step_time=step_time)
+    policy = LipPolicy(com_height=com_height, step_time=step_time, max_placement=100.0)  # no clamp
     t_c = time_constant(com_height)
     p = policy.plan(x0, v0, target)  # placement at the end of the current step
     assert p.shape == (1,)  # scalar inputs: a scalar robot, (1,)
@@ -315,7 +315,7 @@ def test_counts_follow_valid_mask(rng):
 class NanPlan(LipPolicy):
     """A policy whose own rule breaks for walker 0 (Policy.plan must fall back to LIP)."""
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         p = self.lip_placement(x0, v0, vd) + 0.1
         p[0] = np.nan
         return p

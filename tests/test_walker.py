@@ -44,9 +44,12 @@ class RecordingLip(LipPolicy):
 
 
 class HugePlacement(LipPolicy):
-    """LIP, except that walker 1 always steps 5 m ahead (beyond any reach)."""
+    """LIP, except that walker 1 always steps 5 m ahead (beyond any reach; its own reach allows it)."""
 
-    def _plan(self, x0, v0, vd):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, max_placement=10.0, **kwargs)
+
+    def place(self, x0, v0, vd):
         p = self.lip_placement(x0, v0, vd)
         p[1] += 5.0
         return p
@@ -59,7 +62,7 @@ class NanPlacement(Policy):
         super().__init__(*args, **kwargs)
         self.bad_walker, self.from_call, self.calls = bad_walker, from_call, 0
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         return self.lip_placement(x0, v0, vd)
 
     def plan(self, touchdown, *args, **kwargs):
@@ -105,7 +108,8 @@ def test_invalid_walker_config_raises(kwargs, field):
         ({"steps": -3}, "walker.steps"),
         ({"steps": 2, "target_velocity": np.nan}, "walker.target_velocity"),
         ({"steps": 2, "target_velocity": [0.5, np.inf]}, "walker.target_velocity"),
-        ({"steps": 2, "pushes": {3: np.nan}}, "push"),
+        ({"steps": 2, "pushes": {3: np.nan}}, "pushes[3]"),
+        ({"steps": 2, "pushes": {"3": 0.1}}, "pushes"),
     ],
 )
 def test_invalid_run_arguments_raise(kwargs, field):

@@ -1,6 +1,8 @@
 """Control: foot-placement policies behind one interface (layer 3)."""
 
-from footplace.control.base import NoOptions, Policy, StepRecord, Touchdown, check_measurement
+from footplace._validate import DEFAULT_LIMITS, ResourceLimits
+from footplace.control.alip import AlipPolicy
+from footplace.control.base import HOOK_NAMES, NoOptions, Policy, StepRecord, Touchdown, check_measurement
 from footplace.control.capture_point import CapturePointPolicy
 from footplace.control.hlip import HlipOptions, HlipPolicy
 from footplace.control.integral import IntegralOptions, LipIntegralPolicy
@@ -14,7 +16,11 @@ from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy, RlsOpti
 from footplace.control.you import YouAlphaOptions, YouOptions, YouRegressionPolicy, YouWithVelocityMapPolicy
 
 __all__ = [
+    "DEFAULT_LIMITS",
+    "HOOK_NAMES",
     "POLICIES",
+    "ResourceLimits",
+    "AlipPolicy",
     "CapturePointPolicy",
     "HlipPolicy",
     "LipIntegralPolicy",

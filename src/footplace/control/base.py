@@ -38,17 +38,23 @@ The lateral frame (``lateral_frame``) decides what an estimator's offsets
 Either way one kind of error alternates; an estimator absorbs it only with a
 regressor in the stance side s_n (the online policies' ``side_offset``, on
 by default: :attr:`plan_side` and ``StepRecord.stance_side`` carry s_n to
-:meth:`_plan` and :meth:`_observe`). Without it, measured: 3D Case 4 lateral
+:meth:`place` and :meth:`learn`). Without it, measured: 3D Case 4 lateral
 error 0.22 m/s in the stance frame (LIP 0.21), 3D Case 2 lateral 6e-2 m/s in
 the world frame.
 
 Controllers apply :meth:`Policy.next_start` between their end-of-step
 prediction and their placement law (c = +1 except on the mirrored lateral
 axis).
+
+Reach. Whatever a controller computes, :meth:`Policy.plan` returns at most
+``RobotKnowledge.max_placement`` (default 10 m): a longer placement is
+scaled back to that length by its norm over the axes (its direction kept),
+and :attr:`Policy.clamped` says which walkers were clamped.
 """
 
 from __future__ import annotations
 
+import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar
@@ -56,12 +62,25 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from footplace._validate import positive_int
+from footplace._validate import DEFAULT_LIMITS, ResourceLimits, positive_int, shown
 from footplace.control.knowledge import RobotKnowledge
 from footplace.errors import ConfigError, MeasurementError, UnknownNameError
 from footplace.models import nominal_alpha, nominal_beta, time_constant
 
-__all__ = ["NoOptions", "Policy", "StepRecord", "Touchdown", "check_measurement"]
+__all__ = ["HOOK_NAMES", "NoOptions", "Policy", "StepRecord", "Touchdown", "check_measurement"]
+
+HOOK_NAMES = {
+    "_plan": "place",
+    "_observe": "learn",
+    "_reset": "forget",
+    "_build": "setup",
+    "_alpha": "current_alpha",
+    "_beta": "current_beta",
+}
+"""Hook names before release 1.0 → their public names (the old ones work, with a warning, for one release)."""
+
+_BYTES_PER_WINDOW_ROW = 128
+"""Estimated memory of one window row of one folded entry of a learning policy [B] (2 stages × 8 floats)."""
 
 
 @dataclass(frozen=True)
@@ -114,10 +133,20 @@ class NoOptions:
 
 def _reject_kind(name, value):
     """Refuse what numpy would quietly turn into a float: strings, bools, complex, times."""
-    kind = value.dtype.kind if isinstance(value, np.ndarray) else np.asarray(value).dtype.kind
+    try:
+        kind = value.dtype.kind if isinstance(value, np.ndarray) else np.asarray(value).dtype.kind
+    except (TypeError, ValueError, OverflowError):  # ragged nesting
+        raise MeasurementError(name, shown(value), "must be a number or an array of one shape") from None
     if kind not in "fiu":
-        shown = value if np.ndim(value) == 0 else np.asarray(value).tolist()
-        raise MeasurementError(name, shown, "must be a real number or an array of real numbers")
+        raise MeasurementError(name, shown(value), "must be a real number or an array of real numbers")
+
+
+def _ndim(value):
+    """``np.ndim`` of ``value``, 0 for what is not an array (rejected by the checks after)."""
+    try:
+        return np.ndim(value)
+    except (TypeError, ValueError, OverflowError):
+        return 0
 
 
 def check_measurement(name, value, n, valid=None):
@@ -132,7 +161,7 @@ def check_measurement(name, value, n, valid=None):
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,))
     except (TypeError, ValueError):
-        raise MeasurementError(name, value, f"must be a number or an array of shape ({n},)") from None
+        raise MeasurementError(name, shown(value), f"must be a number or an array of shape ({n},)") from None
     finite = np.isfinite(arr)
     if valid is not None:
         finite = finite | ~valid
@@ -155,11 +184,11 @@ def _check_axes(name, value, n, d, valid=None):
         arr = arr[:, None]
     if arr.ndim > 2 or (arr.ndim == 2 and arr.shape[1] != d) or (arr.ndim == 1 and arr.shape[0] != d):
         expected = f"({n},) or ({n}, 1)" if d == 1 else f"({n}, {d})"
-        raise MeasurementError(name, arr.tolist(), f"must have shape {expected} for a policy on {d} axes")
+        raise MeasurementError(name, shown(arr), f"must have shape {expected} for a policy on {d} axes")
     try:
         arr = np.broadcast_to(arr, (n, d))
     except ValueError:
-        raise MeasurementError(name, arr.tolist(), f"must have shape ({n}, {d})") from None
+        raise MeasurementError(name, shown(arr), f"must have shape ({n}, {d})") from None
     finite = np.isfinite(arr)
     if valid is not None:
         finite = finite | ~valid[:, None]
@@ -200,6 +229,41 @@ def _check_stacked(names, values, n, d, valid=None):
 class Policy(ABC):
     """A batch of ``n`` foot-placement controllers on ``axes`` axes sharing one configuration.
 
+    Writing a controller (the subclassing contract). Set :attr:`name` and,
+    if it has options, :attr:`Options` (a frozen dataclass validating its
+    fields in ``__post_init__``, raising ``ConfigError("policy.FIELD", ...)``;
+    the base class renames the field to ``policy.NAME.FIELD``). Then
+    implement, on *folded* arrays — the ``n`` walkers × d axes flattened
+    walker-major to ``(n·d,)``, the lateral axis already mirrored into the
+    policy's frame, every value validated (finite where valid, right shape):
+
+    * :meth:`place` ``(x0, v0, vd) -> (n·d,)`` (required): the placement
+      p^{n+1} [m] from the measured x̃_0^n [m], x̃̇_0^n [m/s] and the target
+      ẋ_d^{n+1} [m/s]; :attr:`plan_side` holds s_n. It must not change the
+      policy's state (``plan`` may be called again mid-step). A non-finite
+      entry falls back to the LIP placement; the base class then clamps to
+      the reach and unfolds.
+    * :meth:`learn` ``(record, valid)`` (optional): take in a completed step,
+      a :class:`StepRecord` of ``(n·d,)`` arrays; ``valid`` is None (all
+      present) or a ``(n·d,)`` bool mask, never all False. Entries where
+      ``valid`` is False may hold anything and must change nothing.
+    * :meth:`setup` (optional): build the state from :attr:`options`, called
+      once by ``__init__`` after the base attributes (``n``, ``axes``,
+      ``batch`` = n·d, ``com_height``, ``step_time``, ``t_c`` (n·d,),
+      ``_alpha0``, ``_beta0`` (n·d, 3), ``carry``) exist.
+    * :meth:`forget` (optional): return the learned state to that after
+      :meth:`setup` (called by :meth:`reset`).
+    * :meth:`current_alpha`, :meth:`current_beta` (optional): the current
+      coefficients, folded ``(n·d, 3)`` (default α0, β0), read by
+      :attr:`alpha`, :attr:`beta` and logged each step.
+
+    The base class owns validation, folding, mirroring, the fallback and
+    the clamp, so a rejected call (a :class:`MeasurementError`) reaches no
+    hook and changes no state. The hooks' names before release 1.0
+    (``_plan``, ``_observe``, ``_reset``, ``_build``, ``_alpha``, ``_beta``,
+    :data:`HOOK_NAMES`) still work for one release, with a
+    ``DeprecationWarning`` when the subclass is defined.
+
     Args:
         robot: what the robot knows (:class:`RobotKnowledge`; default: the
             paper's robot, z_c = 1.2 m, T = 0.5 s, no known filter).
@@ -210,6 +274,8 @@ class Policy(ABC):
         axes: d, horizontal axes (1 sagittal, 2 sagittal + lateral).
         lateral_frame: ``"world"`` or ``"stance"`` (mirrored by the stance
             side); see the module docstring.
+        limits: resource bounds (:class:`~footplace._validate.ResourceLimits`;
+            default: 10^6 walkers, integer options up to 10^4, 2 GiB).
         **changes: fields of :class:`RobotKnowledge` or of :attr:`Options` to
             change, by name (``com_height=1.32``, ``k_fp=8``): shorthand for
             ``dataclasses.replace`` of ``robot`` or ``options``.
@@ -218,12 +284,35 @@ class Policy(ABC):
         UnknownNameError: a name in ``changes`` is neither a knowledge field
             nor an option of this policy.
         ConfigError: a value is invalid (its field is named as
-            ``policy.METHOD.OPTION`` or ``model.FIELD``).
+            ``policy.METHOD.OPTION`` or ``model.FIELD``), or the batch or an
+            integer option exceeds ``limits``.
+
+    Attributes:
+        clamped: ``(n,)`` bool, which walkers' last planned placement was
+            longer than ``robot.max_placement`` and scaled back to it.
+        plan_side: s_n per folded entry during the last plan (0 sagittal).
     """
 
     name: ClassVar[str] = "policy"
     Options: ClassVar[type] = NoOptions
     """The frozen dataclass of this policy's own options (validated on construction)."""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        for old, new in HOOK_NAMES.items():  # the deprecated names, for one release
+            if old in cls.__dict__ and new not in cls.__dict__:
+                warnings.warn(
+                    f"{cls.__qualname__}.{old} is deprecated: name the hook {new!r} "
+                    "(footplace.control.HOOK_NAMES)",
+                    DeprecationWarning,
+                    stacklevel=2,
+                )
+                setattr(cls, new, cls.__dict__[old])
+
+    @classmethod
+    def option_names(cls) -> tuple[str, ...]:
+        """Names of the fields of :attr:`Options` (what ``[policy.NAME]`` may set)."""
+        return tuple(f.name for f in fields(cls.Options))
 
     def __init__(
         self,
@@ -233,8 +322,14 @@ class Policy(ABC):
         n: int | None = None,
         axes: int = 1,
         lateral_frame: str = "stance",
+        limits: ResourceLimits | None = None,
         **changes,
     ) -> None:
+        limits = DEFAULT_LIMITS if limits is None else limits
+        if not isinstance(limits, ResourceLimits):
+            raise ConfigError("limits", limits, "must be a ResourceLimits")
+        self.limits = limits
+        """The :class:`~footplace._validate.ResourceLimits` of this policy (its episodes reuse them)."""
         if robot is not None and not isinstance(robot, RobotKnowledge):
             raise ConfigError("robot", robot, "must be a RobotKnowledge (pass com_height=... by keyword)")
         known = RobotKnowledge.field_names()
@@ -258,7 +353,7 @@ class Policy(ABC):
             raise ConfigError(field, exc.value, exc.reason) from None
         if n is None:
             n = robot.size() or 1
-        self.n = positive_int("n", n)
+        self.n = positive_int("n", n, limits.walkers, "ResourceLimits.walkers")
         self.axes = positive_int("axes", axes)
         if self.axes > 2:
             raise ConfigError("axes", axes, "must be 1 (sagittal) or 2 (sagittal and lateral)")
@@ -270,6 +365,7 @@ class Policy(ABC):
         self.options = options
         self.batch = self.n * self.axes
         """n·d: the folded batch every controller computes on, walker-major."""
+        self._check_option_sizes(limits)
 
         def folded(name):
             return np.repeat(robot.per_walker(name, self.n), self.axes)  # (n·d,)
@@ -284,8 +380,10 @@ class Policy(ABC):
         """c per folded entry: +1, or −1 on the mirrored lateral axis (see the module docstring)."""
         self._observations = 0
         self.plan_side = np.zeros(self.batch)
+        self.max_placement = robot.max_placement
+        self.clamped = np.zeros(self.n, dtype=bool)
         try:
-            self._build()
+            self.setup()
         except ConfigError as exc:
             field = exc.field
             if field.startswith("policy.") and not field.startswith(f"policy.{self.name}."):
@@ -297,16 +395,42 @@ class Policy(ABC):
         frame = f", lateral_frame={self.lateral_frame!r}" if self.axes > 1 else ""
         return f"{type(self).__name__}(n={self.n}, axes={self.axes}{frame}{', ' if opts else ''}{opts})"
 
-    def _build(self) -> None:  # noqa: B027 -- optional: a policy without state builds nothing
+    def _check_option_sizes(self, limits):
+        """Integer options (window lengths) within ``limits.policy_int``, and their memory within bounds."""
+        largest = 1
+        for f in fields(self.options):
+            value = getattr(self.options, f.name)
+            if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+                if value > limits.policy_int:
+                    raise ConfigError(
+                        f"policy.{self.name}.{f.name}",
+                        int(value),
+                        f"is above the limit of {limits.policy_int} for an integer option "
+                        "(raise ResourceLimits.policy_int)",
+                    )
+                largest = max(largest, int(value))
+        size = self.batch * largest * _BYTES_PER_WINDOW_ROW
+        if size > limits.memory_bytes:
+            raise ConfigError(
+                "n",
+                self.n,
+                f"{self.name} on {self.n} walkers × {self.axes} axes with windows of {largest} rows "
+                f"needs about {size / 2**20:.4g} MB, above the limit of {limits.memory_bytes / 2**20:.4g} MB "
+                "(raise ResourceLimits.memory_bytes)",
+            )
+
+    def setup(self) -> None:  # noqa: B027 -- optional: a policy without state builds nothing
         """Set up the policy's own state from :attr:`options` (called by ``__init__``)."""
 
     # -- the interface ---------------------------------------------------
     def reset(self) -> None:
         """Forget everything learned; back to the state after construction."""
         self._observations = 0
-        self._reset()
+        self.plan_side = np.zeros(self.batch)
+        self.clamped = np.zeros(self.n, dtype=bool)
+        self.forget()
 
-    def _reset(self) -> None:  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
+    def forget(self) -> None:  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
         """Forget the subclass's learned state."""
 
     def observe(self, record: StepRecord, valid: ArrayLike | None = None) -> None:
@@ -324,14 +448,14 @@ class Policy(ABC):
             raise MeasurementError("record", type(record).__name__, "must be a StepRecord")
         if valid is not None:
             raw = np.asarray(valid)
-            if raw.dtype.kind not in "biu":
-                raise MeasurementError("valid", raw.tolist(), "must be booleans, one per walker")
+            if raw.dtype.kind not in "biu" or (raw.dtype.kind != "b" and not np.isin(raw, (0, 1)).all()):
+                raise MeasurementError("valid", shown(raw), "must be booleans, one per walker")
             valid = raw.astype(bool)
             if valid.shape != (self.n,):
                 try:
                     valid = np.broadcast_to(valid, (self.n,))
                 except ValueError:
-                    raise MeasurementError("valid", raw.tolist(), f"must have shape ({self.n},)") from None
+                    raise MeasurementError("valid", shown(raw), f"must have shape ({self.n},)") from None
         n, d = self.n, self.axes
         checked = _check_stacked(
             _RECORD_FIELDS,
@@ -358,10 +482,13 @@ class Policy(ABC):
             valid = np.repeat(valid, d)
         shape = (self.batch,)
         folded = [a.reshape(shape) for a in checked]
-        self._observe(
-            StepRecord(*folded, None if target is None else target.reshape(shape), self._folded_side(side)),
-            valid,
+        folded_record = StepRecord(
+            *folded, None if target is None else target.reshape(shape), self._folded_side(side)
         )
+        # finite but absurd records (1e300) may overflow a learned estimate; plan() then falls
+        # back to the LIP placement and clamps to the reach, so no warning is raised here
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            self.learn(folded_record, valid)
 
     def plan(
         self,
@@ -389,8 +516,13 @@ class Policy(ABC):
             not change the policy's state: it may be called again with
             fresher measurements during a step.
 
+            Placements longer than ``robot.max_placement`` are scaled back to
+            it (:attr:`clamped`).
+
         Raises:
-            MeasurementError: an input is not finite or does not fit ``(n, d)``.
+            MeasurementError: an input is not a real number, not finite or does
+                not fit ``(n, d)``, or the placement is not finite even with
+                the LIP fallback; the policy's state is unchanged.
         """
         if isinstance(touchdown, Touchdown):
             x0, v0, vd, stance_side = (
@@ -400,9 +532,15 @@ class Policy(ABC):
                 touchdown.stance_side,
             )
         else:
+            if velocity is None or target_velocity is None:
+                raise MeasurementError(
+                    "touchdown",
+                    type(touchdown).__name__,
+                    "must be a Touchdown, or give com_rel_stance, velocity and target_velocity",
+                )
             x0, v0, vd = touchdown, velocity, target_velocity
         n, d = self.n, self.axes
-        flat = d == 1 and max(np.ndim(x0), np.ndim(v0), np.ndim(vd)) <= 1
+        flat = d == 1 and max(_ndim(x0), _ndim(v0), _ndim(vd)) <= 1
         x0, v0, vd = _check_stacked(_PLAN_FIELDS, (x0, v0, vd), n, d)  # (n, d) each
         side = self._check_side(stance_side)
         if self._mirrored:
@@ -411,11 +549,19 @@ class Policy(ABC):
             x0, v0, vd = x0 * now, v0 * now, vd * nxt
         shape = (self.batch,)
         x0, v0, vd = x0.reshape(shape), v0.reshape(shape), vd.reshape(shape)
+        previous_side = self.plan_side
         self.plan_side = self._folded_side(side)
-        placement = self._plan(x0, v0, vd)
-        if not np.isfinite(placement).all():
-            fallback = self.lip_placement(x0, v0, vd)
-            placement = np.where(np.isfinite(placement), placement, fallback)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                placement = np.asarray(self.place(x0, v0, vd), dtype=float)
+                if placement.shape != shape:
+                    raise TypeError(
+                        f"{type(self).__name__}.place returned shape {placement.shape}, "
+                        f"not the folded ({self.batch},) (n·d)"
+                    )
+                if not np.isfinite(placement).all():
+                    fallback = self.lip_placement(x0, v0, vd)
+                    placement = np.where(np.isfinite(placement), placement, fallback)
             if not np.isfinite(placement).all():
                 i = int(np.flatnonzero(~np.isfinite(placement))[0])
                 raise MeasurementError(
@@ -423,10 +569,27 @@ class Policy(ABC):
                     float(v0[i]),
                     "gives a non-finite placement",
                 )
+        except BaseException:
+            self.plan_side = previous_side  # a rejected plan changes nothing
+            raise
         placement = placement.reshape(n, d)
         if self._mirrored:
             placement = placement * nxt
+        placement, self.clamped = self._clamp(placement)
         return placement[:, 0] if flat else placement
+
+    def _clamp(self, placement):
+        """``placement`` ``(n, d)`` scaled back to ``max_placement`` where longer (norm over the axes).
+
+        Returns:
+            the placement (the same values where not clamped) and the ``(n,)`` clamp mask.
+        """
+        length = np.abs(placement[:, 0]) if self.axes == 1 else np.hypot(placement[:, 0], placement[:, 1])
+        clamped = length > self.max_placement
+        if clamped.any():
+            scale = np.where(clamped, self.max_placement / np.where(clamped, length, 1.0), 1.0)
+            placement = np.where(clamped[:, None], placement * scale[:, None], placement)
+        return placement, clamped
 
     def _check_side(self, stance_side):
         """s ``(n,)`` of ±1 (int8); None means +1, allowed only for d = 1."""
@@ -438,13 +601,13 @@ class Policy(ABC):
             return None
         side = np.asarray(stance_side)
         if side.dtype.kind not in "iuf":
-            raise MeasurementError("stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
+            raise MeasurementError("stance_side", shown(side), "must be +1 (left) or -1 (right)")
         try:
             side = np.broadcast_to(side, (self.n,))
         except ValueError:
-            raise MeasurementError("stance_side", side.tolist(), f"must have shape ({self.n},)") from None
+            raise MeasurementError("stance_side", shown(side), f"must have shape ({self.n},)") from None
         if not np.all((side == 1) | (side == -1)):
-            raise MeasurementError("stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
+            raise MeasurementError("stance_side", shown(side), "must be +1 (left) or -1 (right)")
         return side.astype(np.int8)
 
     def _folded_side(self, side):
@@ -467,12 +630,12 @@ class Policy(ABC):
     @property
     def alpha(self) -> NDArray[np.float64]:
         """Current velocity-map coefficients α, ``(n, d, 3)`` (eq. (13)), in the mirrored frame."""
-        return self._unfold(self._alpha())
+        return self._unfold(self.current_alpha())
 
     @property
     def beta(self) -> NDArray[np.float64]:
         """Current placement-map coefficients β, ``(n, d, 3)`` (eq. (20)), in the mirrored frame."""
-        return self._unfold(self._beta())
+        return self._unfold(self.current_beta())
 
     @property
     def alpha0(self) -> NDArray[np.float64]:
@@ -485,15 +648,15 @@ class Policy(ABC):
         return self._unfold(self._beta0)
 
     # -- for subclasses: folded (n·d,) arrays ------------------------------
-    def _alpha(self):
+    def current_alpha(self):
         """Current α, folded ``(n·d, 3)``."""
         return self._alpha0
 
-    def _beta(self):
+    def current_beta(self):
         """Current β, folded ``(n·d, 3)``."""
         return self._beta0
 
-    def _observe(self, record: StepRecord, valid):  # noqa: B027 -- optional: not every policy learns
+    def learn(self, record: StepRecord, valid):  # noqa: B027 -- optional: not every policy learns
         """Learn from a validated, mirrored record of folded ``(n·d,)`` arrays.
 
         ``record.stance_side`` is s_n per folded entry on the lateral axis,
@@ -501,7 +664,7 @@ class Policy(ABC):
         """
 
     @abstractmethod
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         """Placement from validated, mirrored, folded ``(n·d,)`` inputs (in step n+1's frame).
 
         :attr:`plan_side` holds s_n of the step being planned from, per folded

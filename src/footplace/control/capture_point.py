@@ -50,10 +50,10 @@ class CapturePointPolicy(Policy):
 
     name = "capture_point"
 
-    def _beta(self):
+    def current_beta(self):
         offset = capture_point_offset(1.0, self.step_time, self.t_c)
         return np.stack([self.t_c, -offset, np.zeros(self.batch)], axis=-1)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         v_end = self.next_start(end_velocity(x0, v0, self.step_time, self.t_c))  # eq. (2)
         return self.t_c * v_end - capture_point_offset(vd, self.step_time, self.t_c)

@@ -107,7 +107,7 @@ class HlipPolicy(Policy):
     name = "hlip"
     Options = HlipOptions
 
-    def _build(self):
+    def setup(self):
         o = self.options
         t_d = np.repeat(np.broadcast_to(o.double_support_time, (self.n,)), self.axes)
         if np.any(t_d >= self.step_time):
@@ -132,13 +132,13 @@ class HlipPolicy(Policy):
         x_end = -periodic_gait(target_velocity, self.single_support_time, self.t_c)[0]
         return x_end, 2 * x_end + target_velocity * self.double_support_time
 
-    def _beta(self):
+    def current_beta(self):
         k1, k2 = self.gain[:, 0], self.gain[:, 1]
         x_end_per_velocity, _ = self.orbit(1.0)
         b2 = (2 - k1) * x_end_per_velocity + self.double_support_time - k2
         return np.stack([k2, b2, np.zeros(self.batch)], axis=-1)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         x_pre, v_pre = propagate(x0 + v0 * self.double_support_time, v0, self.single_support_time, self.t_c)
         x_pre, v_pre = self.next_start(x_pre), self.next_start(v_pre)
         x_star, u_star = self.orbit(vd)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace._validate import positive
+from footplace._validate import positive_number
 from footplace.control.base import StepRecord
 from footplace.control.lip import LipPolicy
 from footplace.errors import ConfigError, MeasurementError
@@ -34,14 +34,14 @@ class IntegralOptions:
     integral_limit: float = 0.5
 
     def __post_init__(self):
-        gain = float(positive("policy.integral_gain", self.integral_gain))
+        gain = positive_number("policy.integral_gain", self.integral_gain)
         if gain >= 1:
             raise ConfigError(
                 "policy.integral_gain", self.integral_gain, "must be < 1 (the loop is unstable)"
             )
         object.__setattr__(self, "integral_gain", gain)
         object.__setattr__(
-            self, "integral_limit", float(positive("policy.integral_limit", self.integral_limit))
+            self, "integral_limit", positive_number("policy.integral_limit", self.integral_limit)
         )
 
 
@@ -82,12 +82,12 @@ class LipIntegralPolicy(LipPolicy):
     name = "lip_integral"
     Options = IntegralOptions
 
-    def _build(self):
+    def setup(self):
         self.integral_gain = self.options.integral_gain
         self.integral_limit = self.options.integral_limit
         self.integral = np.zeros(self.batch)  # I [m/s]
 
-    def _reset(self):
+    def forget(self):
         self.integral[...] = 0.0
 
     @property
@@ -102,7 +102,7 @@ class LipIntegralPolicy(LipPolicy):
             )
         super().observe(record, valid)
 
-    def _observe(self, record, valid):
+    def learn(self, record, valid):
         if self._observations < 2:
             return
         error = record.velocity_final - record.target_velocity
@@ -110,5 +110,5 @@ class LipIntegralPolicy(LipPolicy):
         updated = np.clip(self.integral + error, -bound, bound)
         self.integral[...] = updated if valid is None else np.where(valid, updated, self.integral)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         return self.lip_placement(x0, v0, vd + self.correction)

@@ -14,7 +14,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from footplace._validate import non_negative, positive
+from footplace._validate import (
+    check_gravity,
+    check_step_exponent,
+    non_negative,
+    positive,
+    positive_number,
+    shown,
+)
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY
 
@@ -36,6 +43,23 @@ class RobotKnowledge:
             [s], scalar or ``(n,)`` (0: the robot does not filter, or does not
             know its filter). A design value of the robot, not of the world.
         filter_sample_time: T_s of that filter [s].
+        max_placement: the largest horizontal distance from the COM at which
+            a policy may place the foot [m]. A longer planned placement is
+            scaled back to this length (by its norm over the axes, keeping its
+            direction) and reported in :attr:`Policy.clamped
+            <footplace.control.Policy.clamped>`. Default 10 m: a guard against
+            absurd output (a 1e300 record once gave −1.75e288 m), ten times
+            the LIP walker's ``reach`` of 1 m, so that it changes no shipped
+            result: a placement beyond the walker's reach makes it fall
+            whether clamped or not (measured: the longest planned placement of
+            any shipped scenario and controller is 1.45 m, at a fall). Set it to
+            your robot's leg reach to have the policy itself respect it.
+
+    Raises:
+        ConfigError: a field is not a finite real number of its range:
+            heights, step time and gravity must give 1e-3 <= T/T_c <= 20
+            (:data:`footplace._validate.STEP_EXPONENT_RANGE`), gravity lies in
+            [0.01, 1000] m/s².
     """
 
     com_height: ArrayLike = 1.2
@@ -43,6 +67,7 @@ class RobotKnowledge:
     gravity: float = GRAVITY
     filter_time_constant: ArrayLike = 0.0
     filter_sample_time: float = 0.001
+    max_placement: float = 10.0
 
     def __post_init__(self) -> None:
         for name, check in (
@@ -52,11 +77,15 @@ class RobotKnowledge:
         ):
             value = check(f"model.{name}", getattr(self, name))
             if value.ndim > 1:
-                raise ConfigError(f"model.{name}", value.tolist(), "must be a scalar or one value per walker")
+                raise ConfigError(f"model.{name}", shown(value), "must be a scalar or one value per walker")
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "gravity", float(positive("gravity", self.gravity)))
+        object.__setattr__(self, "gravity", check_gravity("gravity", self.gravity))
         object.__setattr__(
-            self, "filter_sample_time", float(positive("model.filter_sample_time", self.filter_sample_time))
+            self, "filter_sample_time", positive_number("model.filter_sample_time", self.filter_sample_time)
+        )
+        object.__setattr__(self, "max_placement", positive_number("model.max_placement", self.max_placement))
+        check_step_exponent(
+            "model.com_height", self.com_height, "model.step_time", self.step_time, self.gravity
         )
 
     @classmethod
@@ -90,5 +119,5 @@ class RobotKnowledge:
         """
         value = np.asarray(getattr(self, name), dtype=float)
         if value.ndim == 1 and value.size not in (1, n):
-            raise ConfigError(f"model.{name}", value.tolist(), f"needs 1 or n={n} values, one per walker")
+            raise ConfigError(f"model.{name}", shown(value), f"needs 1 or n={n} values, one per walker")
         return np.broadcast_to(value.reshape(-1) if value.ndim else value, (n,))

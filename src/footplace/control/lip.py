@@ -19,5 +19,5 @@ class LipPolicy(Policy):
 
     name = "lip"
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         return self.lip_placement(x0, v0, vd)

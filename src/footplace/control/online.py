@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace._validate import coefficient_weights, positive, positive_int
+from footplace._validate import coefficient_weights, positive_int, positive_number
 from footplace.control.base import Policy
 from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov, step_weights
@@ -32,7 +32,7 @@ class VelocityMapOptions:
 
     def __post_init__(self):
         object.__setattr__(self, "k_vel", positive_int("policy.k_vel", self.k_vel))
-        object.__setattr__(self, "gain_vel", float(positive("policy.gain_vel", self.gain_vel)))
+        object.__setattr__(self, "gain_vel", positive_number("policy.gain_vel", self.gain_vel))
         weights = coefficient_weights("policy.reg_vel", self.reg_vel)
         object.__setattr__(self, "reg_vel", tuple(float(w) for w in weights))
 
@@ -62,7 +62,7 @@ class OnlineOptions(VelocityMapOptions):
         if not isinstance(self.side_offset, bool):
             raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
         object.__setattr__(self, "k_fp", positive_int("policy.k_fp", self.k_fp))
-        object.__setattr__(self, "gain_fp", float(positive("policy.gain_fp", self.gain_fp)))
+        object.__setattr__(self, "gain_fp", positive_number("policy.gain_fp", self.gain_fp))
         weights = coefficient_weights("policy.reg_fp", self.reg_fp)
         object.__setattr__(self, "reg_fp", tuple(float(w) for w in weights))
 
@@ -103,7 +103,7 @@ class OnlineEstimationPolicy(Policy):
     name = "online"
     Options = OnlineOptions
 
-    def _build(self):
+    def setup(self):
         o = self.options
         self.k_vel, self.k_fp = o.k_vel, o.k_fp
         k = max(self.k_vel, self.k_fp)
@@ -133,13 +133,13 @@ class OnlineEstimationPolicy(Policy):
             return np.zeros((self.n, self.axes, 2))
         return self._unfold(theta[:, :, 3].copy())
 
-    def _reset(self):
+    def forget(self):
         self.estimator.reset()
 
-    def _alpha(self):
+    def current_alpha(self):
         return self.estimator.theta[:, _ALPHA, :3].copy()
 
-    def _beta(self):
+    def current_beta(self):
         return self.estimator.theta[:, _BETA, :3].copy()
 
     def regression_rows(self, record):
@@ -162,12 +162,12 @@ class OnlineEstimationPolicy(Policy):
             rows[:, :, 3] = record.stance_side[:, None]  # s_n, both stages
         return rows, targets
 
-    def _observe(self, record, valid):
+    def learn(self, record, valid):
         rows, targets = self.regression_rows(record)
         mask = None if valid is None else valid[:, None]
         self.estimator.update_inplace(rows, targets, mask)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         theta = self.estimator.theta
         alpha, beta = theta[:, _ALPHA], theta[:, _BETA]
         v_end = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)

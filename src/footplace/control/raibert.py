@@ -122,7 +122,7 @@ class RaibertPolicy(Policy):
     name = "raibert"
     Options = RaibertOptions
 
-    def _build(self):
+    def setup(self):
         gain = self.options.gain
         if gain is None:
             self.gain = raibert_deadbeat_gain(self.step_time, self.t_c)
@@ -135,9 +135,9 @@ class RaibertPolicy(Policy):
         if np.any(np.abs(pole) >= 1):
             raise ConfigError("policy.gain", gain.tolist(), "makes the LIP step-to-step map unstable")
 
-    def _beta(self):
+    def current_beta(self):
         return np.stack([self.step_time / 2 + self.gain, -self.gain, np.zeros(self.batch)], axis=-1)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         v_end = self.next_start(end_velocity(x0, v0, self.step_time, self.t_c))  # eq. (2)
         return v_end * self.step_time / 2 + self.gain * (v_end - vd)

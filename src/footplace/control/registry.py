@@ -1,7 +1,29 @@
-"""Policies by name, for configuration files and the command line."""
+"""Policies by name, for configuration files, the command line and the benchmark.
+
+A method name is resolved (:func:`resolve_policy`) as
+
+1. a built-in controller (:data:`POLICIES`: ``lip``, ``online``, …);
+2. a controller a package registers under the entry-point group
+   :data:`ENTRY_POINT_GROUP` (``footplace.policies``), e.g. in its
+   ``pyproject.toml``::
+
+       [project.entry-points."footplace.policies"]
+       damped_lip = "mypkg.module:DampedLipPolicy"
+
+3. an import path ``package.module:ClassName`` (``--method mypkg.module:MyPolicy``).
+
+The benchmark sends the method *string* to its Dask workers, which resolve it
+the same way: a plug-in works there when its package is importable by the
+workers (installed, or on their ``PYTHONPATH``).
+"""
 
 from __future__ import annotations
 
+import importlib
+import inspect
+from importlib.metadata import entry_points
+
+from footplace.control.alip import AlipPolicy
 from footplace.control.base import Policy
 from footplace.control.capture_point import CapturePointPolicy
 from footplace.control.hlip import HlipPolicy
@@ -12,9 +34,12 @@ from footplace.control.raibert import RaibertPolicy
 from footplace.control.robust import OnlineRobustPolicy
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
-from footplace.errors import UnknownNameError
+from footplace.errors import ConfigError, UnknownNameError
 
-__all__ = ["POLICIES", "make_policy"]
+__all__ = ["ENTRY_POINT_GROUP", "POLICIES", "available_policies", "make_policy", "resolve_policy"]
+
+ENTRY_POINT_GROUP = "footplace.policies"
+"""The entry-point group under which packages register their controllers."""
 
 POLICIES: dict[str, type[Policy]] = {
     LipPolicy.name: LipPolicy,
@@ -28,11 +53,82 @@ POLICIES: dict[str, type[Policy]] = {
     OnlineRlsPolicy.name: OnlineRlsPolicy,
     OnlineLagPolicy.name: OnlineLagPolicy,
     OnlineRobustPolicy.name: OnlineRobustPolicy,
+    AlipPolicy.name: AlipPolicy,
 }
+"""The built-in controllers by name, in the order ``footplace controllers`` lists them."""
+
+
+def _plugin_entry_points() -> dict:
+    """Entry points of :data:`ENTRY_POINT_GROUP` by name (a built-in name is not overridden)."""
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in POLICIES}
+
+
+def _checked(cls, method: str, origin: str) -> type[Policy]:
+    if not (inspect.isclass(cls) and issubclass(cls, Policy)) or inspect.isabstract(cls):
+        raise ConfigError("method", method, f"{origin} is not a concrete footplace.control.Policy subclass")
+    return cls
+
+
+def _import_path(method: str) -> type[Policy]:
+    module_name, _, attribute = method.partition(":")
+    if not module_name or not attribute:
+        raise ConfigError("method", method, "an import path must read package.module:ClassName")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ConfigError(
+            "method", method, f"cannot import {module_name!r} ({exc}); is its package installed?"
+        ) from None
+    obj = module
+    for part in attribute.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ConfigError("method", method, f"module {module_name!r} has no {attribute!r}") from None
+    return _checked(obj, method, f"{attribute!r}")
+
+
+def resolve_policy(method: str) -> type[Policy]:
+    """The policy class of ``method``: a built-in name, an entry-point name or ``module:Class``.
+
+    Raises:
+        UnknownNameError: a plain name that is neither built in nor registered
+            (its ``known`` lists every available name).
+        ConfigError: an import path that does not import, or that names
+            something other than a concrete :class:`~footplace.control.Policy`
+            subclass; an entry point that fails to load.
+    """
+    if isinstance(method, str) and method in POLICIES:
+        return POLICIES[method]
+    if not isinstance(method, str):
+        raise UnknownNameError("method", method, sorted(POLICIES))
+    if ":" in method:
+        return _import_path(method)
+    plugins = _plugin_entry_points()
+    if method in plugins:
+        try:
+            cls = plugins[method].load()
+        except Exception as exc:  # a broken plug-in names itself, it does not crash the CLI
+            raise ConfigError(
+                "method", method, f"entry point {plugins[method].value!r} fails to load: {exc}"
+            ) from None
+        return _checked(cls, method, f"entry point {plugins[method].value!r}")
+    raise UnknownNameError("method", method, sorted([*POLICIES, *plugins]))
+
+
+def available_policies() -> dict[str, str]:
+    """Every name :func:`resolve_policy` knows without an import path → where it comes from.
+
+    Built-ins map to their module; plug-ins to ``"entry point module:Class"``
+    (not imported: listing does not load plug-ins).
+    """
+    names = {name: cls.__module__ for name, cls in POLICIES.items()}
+    names.update({name: f"entry point {ep.value}" for name, ep in _plugin_entry_points().items()})
+    return names
 
 
 def make_policy(method: str, **kwargs) -> Policy:
-    """Construct the policy registered as ``method`` (see :data:`POLICIES`).
+    """Construct the policy ``method`` resolves to (see :func:`resolve_policy`).
 
     ``kwargs`` are :class:`~footplace.control.Policy` arguments (``robot``,
     ``options``, ``n``, ``axes``) and fields of :class:`RobotKnowledge` or of
@@ -40,9 +136,6 @@ def make_policy(method: str, **kwargs) -> Policy:
 
     Raises:
         UnknownNameError: unknown method, or an option the policy does not take.
+        ConfigError: an import path or entry point that does not give a policy.
     """
-    try:
-        cls = POLICIES[method]
-    except (KeyError, TypeError):
-        raise UnknownNameError("method", method, sorted(POLICIES)) from None
-    return cls(**kwargs)
+    return resolve_policy(method)(**kwargs)

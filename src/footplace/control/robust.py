@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplace._validate import positive, positive_int
+from footplace._validate import positive_int, positive_number
 from footplace.control.variants import OnlineRlsPolicy, RlsOptions
 
 __all__ = ["OnlineRobustPolicy", "RobustOptions"]
@@ -47,8 +47,8 @@ class RobustOptions(RlsOptions):
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "gate_sigmas", float(positive("policy.gate_sigmas", self.gate_sigmas)))
-        object.__setattr__(self, "gate_floor", float(positive("policy.gate_floor", self.gate_floor)))
+        object.__setattr__(self, "gate_sigmas", positive_number("policy.gate_sigmas", self.gate_sigmas))
+        object.__setattr__(self, "gate_floor", positive_number("policy.gate_floor", self.gate_floor))
         object.__setattr__(self, "max_rejections", positive_int("policy.max_rejections", self.max_rejections))
         object.__setattr__(self, "scale_window", positive_int("policy.scale_window", self.scale_window))
 
@@ -139,8 +139,8 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
     Options = RobustOptions
     corrects_filter_lag = True
 
-    def _build(self):
-        super()._build()
+    def setup(self):
+        super().setup()
         o = self.options
         self.gate_sigmas, self.gate_floor = o.gate_sigmas, o.gate_floor
         self.max_rejections, self.scale_window = o.max_rejections, o.scale_window
@@ -151,8 +151,8 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
         self.rejections = np.zeros(self.batch, dtype=np.int64)
         self.rejected = np.zeros(self.batch, dtype=bool)
 
-    def _reset(self):
-        super()._reset()
+    def forget(self):
+        super().forget()
         self._scale_window[...] = 0.0
         self._scale_count[...] = 0
         self.rejections[...] = 0
@@ -171,7 +171,7 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
         armed = self._scale_count >= self.scale_window
         return np.where(armed[:, None], gate, np.inf)
 
-    def _observe(self, record, valid):
+    def learn(self, record, valid):
         present = np.ones(self.batch, dtype=bool) if valid is None else valid
         with np.errstate(invalid="ignore"):  # a missing entry may hold a non-finite value
             innovation = self.innovations(record)  # (n, 2)
@@ -191,6 +191,6 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
         self._scale_count += present
 
         if accept.all():
-            super()._observe(record, None)
+            super().learn(record, None)
         elif accept.any():
-            super()._observe(record, accept)
+            super().learn(record, accept)

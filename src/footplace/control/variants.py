@@ -18,7 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from footplace._validate import coefficient_weights, positive, positive_int
+from footplace._validate import coefficient_weights, positive_int, positive_number
 from footplace.control.online import OnlineEstimationPolicy
 from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov
@@ -54,11 +54,11 @@ class RlsOptions:
         if not isinstance(self.side_offset, bool):
             raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
         object.__setattr__(self, "window", positive_int("policy.window", self.window))
-        forgetting = float(positive("policy.forgetting", self.forgetting))
+        forgetting = positive_number("policy.forgetting", self.forgetting)
         if forgetting > 1:
             raise ConfigError("policy.forgetting", self.forgetting, "must be <= 1")
         object.__setattr__(self, "forgetting", forgetting)
-        object.__setattr__(self, "gain", float(positive("policy.gain", self.gain)))
+        object.__setattr__(self, "gain", positive_number("policy.gain", self.gain))
         for name in ("reg_vel", "reg_fp"):
             weights = coefficient_weights(f"policy.{name}", getattr(self, name))
             object.__setattr__(self, name, tuple(float(w) for w in weights))
@@ -102,7 +102,7 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
     corrects_filter_lag: ClassVar[bool] = False
     """True for a policy that aims at g ẋ_d with the robot's own filter lag g."""
 
-    def _build(self):
+    def setup(self):
         o = self.options
         prior, reg = self._prior_and_reg(o.reg_vel, o.reg_fp)
         self.k_vel = self.k_fp = o.window
@@ -118,8 +118,8 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
             self.filter_time_constant, self.filter_sample_time, self.step_time, self.t_c
         )  # g, (n·d,)
 
-    def _plan(self, x0, v0, vd):
-        return super()._plan(x0, v0, self.target_gain * vd)
+    def place(self, x0, v0, vd):
+        return super().place(x0, v0, self.target_gain * vd)
 
 
 def lowpass_lip_gain(filter_time_constant, sample_time, step_time, t_c):

@@ -88,14 +88,14 @@ class YouRegressionPolicy(Policy):
     name = "you"
     Options = YouOptions
 
-    def _build(self):
+    def setup(self):
         self.k = self.options.k
         b1, b2 = self._beta0[:, 0], self._beta0[:, 1]
         prior = np.stack([b1 + b2, -b2, np.zeros(self.batch)], axis=-1)  # c0, (n·d, 3)
         self.estimator = WindowedTikhonov(prior, np.ones(self.k), np.zeros(3))
         self._row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def _reset(self):
+    def forget(self):
         self.estimator.reset()
 
     @property
@@ -103,11 +103,11 @@ class YouRegressionPolicy(Policy):
         """Current [c1, c2, c3], ``(n, d, 3)`` [s, s, m]."""
         return self._unfold(self.estimator.theta.copy())
 
-    def _beta(self):
+    def current_beta(self):
         c = self.estimator.theta
         return np.stack([c[:, 0] + c[:, 1], -c[:, 1], c[:, 2]], axis=-1)
 
-    def _observe(self, record, valid):
+    def learn(self, record, valid):
         self._row[:, 0] = record.velocity_initial
         self._row[:, 1] = record.velocity_initial - record.velocity_final
         self.estimator.update_inplace(self._row, record.placement, valid)
@@ -116,7 +116,7 @@ class YouRegressionPolicy(Policy):
         """v = x̂̇_f^n, the LIP eq. (2) prediction from the measured state [m/s]."""
         return end_velocity(x0, v0, self.step_time, self.t_c)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         c = self.estimator.theta
         v_end = self.next_start(self._predict_end_velocity(x0, v0))
         return c[:, 0] * v_end + c[:, 1] * (v_end - vd) + c[:, 2]
@@ -143,22 +143,22 @@ class YouWithVelocityMapPolicy(YouRegressionPolicy):
     name = "you_alpha"
     Options = YouAlphaOptions
 
-    def _build(self):
-        super()._build()
+    def setup(self):
+        super().setup()
         o = self.options
         weights = step_weights(o.k_vel, o.gain_vel)
         self.velocity_map = WindowedTikhonov(self._alpha0, weights, np.array(o.reg_vel))
         self._alpha_row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def _reset(self):
-        super()._reset()
+    def forget(self):
+        super().forget()
         self.velocity_map.reset()
 
-    def _alpha(self):
+    def current_alpha(self):
         return self.velocity_map.theta.copy()
 
-    def _observe(self, record, valid):
-        super()._observe(record, valid)
+    def learn(self, record, valid):
+        super().learn(record, valid)
         self._alpha_row[:, 0] = record.com_rel_stance  # −p̃^n, eq. (14)
         self._alpha_row[:, 1] = record.velocity_initial
         self.velocity_map.update_inplace(self._alpha_row, record.velocity_final, valid)

@@ -30,7 +30,16 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from footplace._validate import finite, positive, positive_int, whole_ratio
+from footplace._validate import (
+    DEFAULT_LIMITS,
+    check_gravity,
+    check_step_exponent,
+    finite,
+    positive,
+    positive_int,
+    positive_number,
+    whole_ratio,
+)
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY, propagate, relative_placement_for_velocity, time_constant
 from footplace.sensing.chain import position_rows
@@ -54,9 +63,15 @@ class LipWalker:
         initial_velocity: ẋ_0 at t = 0 [m/s], broadcasting to ``(n, d)``.
         initial_stance_side: +1 (left foot in stance at t = 0) or −1, scalar or ``(n,)``.
         pushes: ``{tick: Δẋ}`` velocity impulses [m/s] applied at those ticks
-            (tick 0 is the first of the run), each broadcasting to ``(n, d)``,
-            world axes.
-        gravity: g [m/s²].
+            (tick 0 is the first of the run, an integer >= 0), each
+            broadcasting to ``(n, d)``, world axes.
+        gravity: g [m/s²], in [0.01, 1000].
+        limits: resource bounds (:class:`~footplace._validate.ResourceLimits`):
+            ``n`` at most ``limits.walkers``.
+
+    Raises:
+        ConfigError: naming the field; besides each field's own range,
+            com_height, step_time and gravity must give 1e-3 <= T/T_c <= 20.
     """
 
     name = "lip"
@@ -75,18 +90,19 @@ class LipWalker:
         initial_stance_side: ArrayLike = 1,
         pushes: dict | None = None,
         gravity: float = GRAVITY,
+        limits=None,
     ) -> None:
-        self.n = positive_int("n", n)
+        self.n = positive_int("n", n, (limits or DEFAULT_LIMITS).walkers, "ResourceLimits.walkers")
         self.axes = positive_int("walker.axes", axes)
         if self.axes > 2:
             raise ConfigError("walker.axes", axes, "must be 1 (sagittal) or 2 (sagittal and lateral)")
         self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
-        self.step_time = float(positive("walker.step_time", step_time))
-        self.dt = float(positive("walker.dt", dt))
+        self.step_time = positive_number("walker.step_time", step_time)
+        self.dt = positive_number("walker.dt", dt)
         self.ticks_per_step = whole_ratio(self.step_time, self.dt)
         if self.ticks_per_step is None:
             raise ConfigError("walker.dt", dt, f"must divide walker.step_time={step_time}")
-        self.reach = float(positive("walker.reach", reach))
+        self.reach = positive_number("walker.reach", reach)
         shape = (self.n, self.axes)
         self.initial_com_rel_stance = _per_axis(
             "walker.initial_com_rel_stance", initial_com_rel_stance, shape
@@ -96,10 +112,17 @@ class LipWalker:
         if side.dtype.kind not in "iu" or not np.all((side == 1) | (side == -1)):
             raise ConfigError("walker.initial_stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
         self.initial_stance_side = np.broadcast_to(side, (self.n,)).astype(np.int8)
-        self.gravity = float(positive("gravity", gravity))
+        self.gravity = check_gravity("gravity", gravity)
+        check_step_exponent(
+            "walker.com_height", self.com_height, "walker.step_time", self.step_time, self.gravity
+        )
+        if pushes is not None and not isinstance(pushes, dict):
+            raise ConfigError("pushes", type(pushes).__name__, "must be a dict {tick: velocity change}")
         self.pushes = {}
         for tick, dv in (pushes or {}).items():
-            self.pushes[int(tick)] = np.ascontiguousarray(_per_axis("push", dv, shape).T)  # (d, n)
+            if isinstance(tick, (bool, np.bool_)) or not isinstance(tick, (int, np.integer)) or tick < 0:
+                raise ConfigError("pushes", tick, "keys must be ticks, integers >= 0")
+            self.pushes[int(tick)] = np.ascontiguousarray(_per_axis(f"pushes[{tick}]", dv, shape).T)  # (d, n)
         self.t_c = time_constant(self.com_height, self.gravity)
         tau = self.dt / self.t_c
         self._phi = (np.cosh(tau), self.t_c * np.sinh(tau), np.sinh(tau) / self.t_c)

@@ -10,7 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import finite, positive, positive_int, whole_ratio
+from footplace._validate import (
+    DEFAULT_LIMITS,
+    check_gravity,
+    finite,
+    positive,
+    positive_int,
+    positive_number,
+    whole_ratio,
+)
 from footplace.control import Policy
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY
@@ -49,21 +57,21 @@ class SagittalWalker:
         initial_velocity=0.0,
         gravity=GRAVITY,
     ):
-        self.n = positive_int("n", n)
+        self.n = positive_int("n", n, DEFAULT_LIMITS.walkers, "ResourceLimits.walkers")
         self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
-        self.step_time = float(positive("walker.step_time", step_time))
-        self.dt = float(positive("walker.dt", dt))
+        self.step_time = positive_number("walker.step_time", step_time)
+        self.dt = positive_number("walker.dt", dt)
         self.ticks_per_step = whole_ratio(self.step_time, self.dt)
         if self.ticks_per_step is None:
             raise ConfigError("walker.dt", dt, f"must divide walker.step_time={step_time}")
-        self.reach = float(positive("walker.reach", reach))
+        self.reach = positive_number("walker.reach", reach)
         self.initial_com_rel_stance = np.broadcast_to(
             finite("walker.initial_com_rel_stance", initial_com_rel_stance), (self.n,)
         )
         self.initial_velocity = np.broadcast_to(
             finite("walker.initial_velocity", initial_velocity), (self.n,)
         )
-        self.gravity = float(positive("gravity", gravity))
+        self.gravity = check_gravity("gravity", gravity)
         self.sensor = sensor if sensor is not None else SensorChain([], self.dt)
         if abs(self.sensor.dt - self.dt) > 1e-12:
             raise ConfigError("sensor.dt", self.sensor.dt, f"must equal walker.dt={self.dt}")
@@ -105,9 +113,19 @@ class SagittalWalker:
         """
         steps = positive_int("walker.steps", steps)
         if pushes is not None:
-            pushes = {
-                int(k): np.broadcast_to(finite("push", dv), (self.n,))[:, None] for k, dv in pushes.items()
-            }
+            if not isinstance(pushes, dict):
+                raise ConfigError("pushes", type(pushes).__name__, "must be a dict {tick: velocity change}")
+            checked = {}
+            for tick, dv in pushes.items():
+                if isinstance(tick, (bool, np.bool_)) or not isinstance(tick, (int, np.integer)) or tick < 0:
+                    raise ConfigError("pushes", tick, "keys must be ticks, integers >= 0")
+                try:
+                    checked[int(tick)] = np.broadcast_to(finite(f"pushes[{tick}]", dv), (self.n,))[:, None]
+                except ValueError:
+                    raise ConfigError(
+                        f"pushes[{tick}]", np.shape(dv), f"must be a number or ({self.n},)"
+                    ) from None
+            pushes = checked
         backend = self.backend(pushes)
         log = run_episode(
             backend, policy, self.sensor, steps, target_velocity, lost_records=lost_records, trace=trace

@@ -1,0 +1,88 @@
+"""ALIP foot placement: angular momentum about the contact point.
+
+Y. Gong and J. W. Grizzle, "Zero dynamics, pendulum models, and angular
+momentum in feedback control of bipedal locomotion", ASME J. Dyn. Syst.
+Meas. Control 144(12), 2022; used on Cassie by G. Gibson, O. Dosunmu-Ogunbi,
+Y. Gong and J. Grizzle, "Terrain-adaptive, ALIP-based bipedal locomotion
+controller via model predictive control and virtual constraints", IROS 2022.
+
+The ALIP (angular-momentum LIP) describes the COM relative to the stance
+contact point, x_c [m], and the angular momentum about that point, L
+[kg·m²/s], with the COM at height H (here z_c, the model COM height):
+
+    ẋ_c = L / (m H),   L̇ = m g x_c.
+
+Over a step of duration T from (x_c0, L_0), with ℓ = sqrt(g / H) = 1/T_c,
+
+    L⁻ = m H ℓ sinh(ℓT) x_c0 + cosh(ℓT) L_0.
+
+L about the contact point is continuous at an impact without vertical COM
+velocity (the ALIP's assumption), so it starts the next step unchanged; the
+next step, from x_c⁺ = −p (p: foothold − COM, eq. (9)'s placement), ends at
+L_des when
+
+    p = (cosh(ℓT) L⁻ − L_des) / (m H ℓ sinh(ℓT)).
+
+What this controller measures. L is the COM's angular momentum about the
+contact point, m H ẋ, plus the centroidal angular momentum of the body
+about its own COM (torso pitch rate, swinging legs). A policy's measured
+input is the COM state only (a point mass), so this controller uses the
+point-mass part, L = m z_c x̃̇ (per unit mass: z_c x̃̇), per axis, and
+L_des = m z_c ẋ_d; the mass cancels. With that L the law is eq. (2)
+followed by eq. (9) written in momentum: on the LIP walker it equals
+:class:`~footplace.control.LipPolicy` to rounding (tested to 1e-12), and on
+the MuJoCo biped it differs from LIP only by rounding too; its advantage on
+Cassie (L measured with the centroidal part, and re-planning as L evolves
+slowly through the step) needs a centroidal-momentum estimate this
+interface does not carry. Re-planning within a step is the episode loop's
+``walker.replan_period``, open to every controller.
+
+Axes: per axis, folded (the lateral L is taken with the sign of ẏ, so both
+axes obey the same map); the end-of-step momentum is carried into the next
+step's frame with :meth:`~footplace.control.Policy.next_start`. No options.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footplace.control.base import Policy
+
+__all__ = ["AlipPolicy", "alip_end_momentum", "alip_placement"]
+
+
+def alip_end_momentum(com_rel_stance, momentum, step_time, com_height, t_c):
+    """L⁻ per unit mass at the end of a step [m²/s]: H ℓ sinh(ℓT) x_c0 + cosh(ℓT) L_0, ℓ = 1/T_c.
+
+    Args:
+        com_rel_stance: x_c0, COM − contact point at the step's start [m].
+        momentum: L_0 / m about the contact point [m²/s].
+        step_time: T [s].
+        com_height: H [m].
+        t_c: T_c = sqrt(H / g) [s].
+    """
+    tau = np.asarray(step_time, dtype=float) / t_c
+    return com_height / t_c * np.sinh(tau) * com_rel_stance + np.cosh(tau) * momentum
+
+
+def alip_placement(end_momentum, target_momentum, step_time, com_height, t_c):
+    """Placement p = (cosh(ℓT) L⁻ − L_des) / (H ℓ sinh(ℓT)) [m] (momenta per unit mass [m²/s])."""
+    tau = np.asarray(step_time, dtype=float) / t_c
+    return (np.cosh(tau) * end_momentum - target_momentum) / (com_height / t_c * np.sinh(tau))
+
+
+class AlipPolicy(Policy):
+    """ALIP foot placement from the point-mass angular momentum about the contact point.
+
+    L_0 = z_c x̃̇_0 (per unit mass), L⁻ by :func:`alip_end_momentum`, then
+    p^{n+1} by :func:`alip_placement` with L_des = z_c ẋ_d^{n+1}; see the
+    module docstring for the formula, its source and what L leaves out.
+    """
+
+    name = "alip"
+
+    def place(self, x0, v0, vd):
+        height, t_c = self.com_height, self.t_c
+        momentum = height * v0  # L_0 / m, point-mass part [m²/s]
+        end = self.next_start(alip_end_momentum(x0, momentum, self.step_time, height, t_c))
+        return alip_placement(end, height * vd, self.step_time, height, t_c)
