@@ -24,9 +24,18 @@ issue 7: batched (N ≥ 32) full loop ≥ 50 % of bare ``mj_step``; N = 1 at
 ≥ 20x real time. This is a measurement, not a
 test: it prints numbers and never fails on timing.
 
+With ``--controllers SEEDS`` it measures controllers instead of speed: on
+the shipped ``mujoco/`` scenarios (3D nominal walks at 0.3 and 0.5 m/s, the
+same with the model COM height +10 %, and the pushes), the per-axis
+end-of-step velocity error (mean |ẋ_f − ẋ_d| over the last 10 steps; median
+and max over the seeds), the fall rate, and after a push the recovery steps:
+steps after the pushed one until |ẋ_f − ẋ_d| stays within 0.02 m/s
+(:func:`recovery_steps`). One JSON line per scenario × controller.
+
 Usage::
 
     python benchmarks/bench_mujoco.py [--quick] [--json]
+    python benchmarks/bench_mujoco.py --controllers 20 [--scenarios NAME,...] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -127,11 +136,87 @@ def bare_step(n, variant, ticks):
     return best_py, best_batch
 
 
+NOMINAL = ("3d_nominal_v03", "3d_nominal_v05", "3d_height_p10_v03", "3d_height_p10_v05")
+PUSHES = ("3d_push_fwd150", "3d_push_fwd300", "3d_push_back150", "3d_push_lat100", "3d_push_lat200")
+RECOVERY_BAND = 0.02  # |ẋ_f − ẋ_d| band that counts as recovered [m/s]
+
+
+def recovery_steps(log, push_times, band=RECOVERY_BAND):
+    """Steps after the pushed one until the end-of-step error |ẋ_f − ẋ_d| stays within ``band``.
+
+    0: the pushed step itself ends within the band; NaN: never back for good,
+    or the walker fell. ``push_times`` ``(n, 1)`` [s].
+    """
+    error = np.linalg.norm(log.velocity_final - log.target_velocity, axis=-1)  # (steps, n)
+    step_time = float(log.time_end[0])
+    out = np.full(error.shape[1], np.nan)
+    for i in range(error.shape[1]):
+        if log.fallen[i]:
+            continue
+        pushed = int(push_times[i, 0] // step_time)
+        inside = error[pushed:, i] <= band
+        held = np.flip(np.logical_and.accumulate(np.flip(inside)))
+        if held.any():
+            out[i] = float(np.argmax(held))
+    return out
+
+
+def controller_table(seeds=20, methods=None, overrides=(), scenarios=None):
+    """End-of-step error per axis on the nominal walks; recovery and falls after pushes ."""
+    from footplace.control import POLICIES
+    from footplace.experiments import evaluate, load_scenario
+    from footplace.experiments.runner import build_batch, run_batch
+
+    methods = sorted(POLICIES) if methods is None else methods
+    rows = []
+    for name in NOMINAL + PUSHES if scenarios is None else scenarios:
+        scenario = load_scenario(f"mujoco/{name}").with_overrides(list(overrides))
+        for method in methods:
+            if name in NOMINAL and method not in (
+                "lip",
+                "capture_point",
+                "alip",
+                "online",
+                "online_rls",
+                "online_robust",
+            ):
+                continue
+            batch = build_batch([scenario] * seeds, method, seeds=np.arange(seeds))
+            with np.errstate(all="ignore"):
+                log = run_batch(batch)
+            m = evaluate(log, events=batch.push_times)
+            row = {"scenario": name, "method": method, "fall_rate": float(np.mean(m.fell))}
+            walking = ~m.fell
+            for axis, values in (("x", m.sse_true_x), ("y", m.sse_true_y)):
+                row[f"err_{axis}_median"] = float(np.median(values[walking])) if walking.any() else None
+                row[f"err_{axis}_max"] = float(np.max(values[walking])) if walking.any() else None
+            if name in PUSHES:
+                rec = recovery_steps(log, batch.push_times)
+                row["recovered"] = int(np.isfinite(rec).sum())
+                row["recovery_steps_median"] = float(np.nanmedian(rec)) if np.isfinite(rec).any() else None
+                row["recovery_steps_max"] = float(np.nanmax(rec)) if np.isfinite(rec).any() else None
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return rows
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps (noisier numbers)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--controllers",
+        type=int,
+        metavar="SEEDS",
+        help="instead: every controller on the shipped MuJoCo nominal and push scenarios over SEEDS seeds",
+    )
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="with --controllers")
+    parser.add_argument("--scenarios", help="with --controllers: comma-separated names under mujoco/")
     args = parser.parse_args(argv)
+    if args.controllers:
+        names = None if args.scenarios is None else args.scenarios.split(",")
+        controller_table(args.controllers, overrides=args.set, scenarios=names)
+        return
     steps = 3 if args.quick else 8
     results = {}
     for variant in ("planar", "3d"):

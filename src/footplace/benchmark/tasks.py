@@ -192,6 +192,11 @@ def _batch_signature(point: ScenarioPoint, method: str):
         s.walker.reach,
         s.sensor.sample_time or s.walker.dt,
         json.dumps(s.policy_options(method), sort_keys=True),
+        # one backend per batch: the MuJoCo biped's body, gait and placement record are the model's
+        s.walker.backend,
+        s.walker.axes,
+        s.walker.placement_record,
+        json.dumps([None if x is None else dataclasses.asdict(x) for x in (s.biped, s.gait)], sort_keys=True),
     )
 
 

@@ -7,7 +7,7 @@ if it is missing.
 
 from footplace.sim.mujoco.backend import PLACEMENT_RECORDS, MujocoBackend, Push, TouchdownReport
 from footplace.sim.mujoco.model import BipedModel, biped_mjcf, compile_biped
-from footplace.sim.mujoco.spec import BipedSpec, GaitSpec
+from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
     "PLACEMENT_RECORDS",
@@ -16,6 +16,7 @@ __all__ = [
     "GaitSpec",
     "MujocoBackend",
     "Push",
+    "PushSpec",
     "TouchdownReport",
     "biped_mjcf",
     "compile_biped",

@@ -132,6 +132,26 @@ class TouchdownReport:
     landing_velocity: NDArray[np.float64]
 
 
+# row-wise products, elementwise and summed in a fixed order: a walker's numbers never depend on
+# its batch-mates (einsum, matmul and BLAS may sum differently for different batch sizes)
+def _dot(a, b):
+    """Row-wise dot product of ``(n, k)`` arrays → ``(n,)``."""
+    out = a[:, 0] * b[:, 0]
+    for i in range(1, a.shape[1]):
+        out = out + a[:, i] * b[:, i]
+    return out
+
+
+def _rotate(rot, v):
+    """R v per row: ``(n, 3, 3)``, ``(n, 3)`` → ``(n, 3)``."""
+    return np.stack([_dot(rot[:, i, :], v) for i in range(3)], axis=1)
+
+
+def _rotate_back(rot, v):
+    """Rᵀ v per row: ``(n, 3, 3)``, ``(n, 3)`` → ``(n, 3)``."""
+    return np.stack([_dot(rot[:, :, i], v) for i in range(3)], axis=1)
+
+
 def _per_walker(field, value, n, width=None):
     arr = finite(field, value)
     shape = (n,) if width is None else (n, width)
@@ -164,6 +184,9 @@ class MujocoBackend:
         placement_recorded: ``(n, d)`` the last step's placement per
             ``placement_record`` [m].
         last_touchdown: :class:`TouchdownReport` of the last exchange.
+        on_control: None, or a callable ``on_control(backend)`` run after
+            every controller update and its ticks (e.g. a
+            :class:`~footplace.sim.mujoco.render.FrameRecorder`).
     """
 
     name = "mujoco"
@@ -216,6 +239,7 @@ class MujocoBackend:
         self.velocity_end = np.zeros((self.n, self.axes))
         self.placement_recorded = np.zeros((self.n, self.axes))
         self.last_touchdown: TouchdownReport | None = None
+        self.on_control = None  # called as on_control(self) after every controller update (rendering)
         self._mujoco = require_mujoco()
         self._build_batch()
 
@@ -327,7 +351,7 @@ class MujocoBackend:
         q, v = self._qpos, self._qvel
         if self.variant == "3d":
             rot, pitch, roll = torso_attitude(q[:, 3:7])
-            omega = np.einsum("nij,nj->ni", rot, v[:, 3:6])
+            omega = _rotate(rot, v[:, 3:6])
         else:
             pitch = q[:, 2].copy()
             c, s = np.cos(pitch), np.sin(pitch)
@@ -460,7 +484,7 @@ class MujocoBackend:
             self.status[bad] = Status.NONFINITE_PLACEMENT
             self.freeze(bad)
         p[~np.isfinite(p)] = 0.0
-        norm = np.linalg.norm(p, axis=1)
+        norm = np.sqrt(_dot(p, p))
         self._requested = p.copy()
         self._clamped = norm > self.gait.reach
         scale = np.where(self._clamped, self.gait.reach / np.maximum(norm, 1e-300), 1.0)
@@ -561,6 +585,8 @@ class MujocoBackend:
         self._tick += ticks
         self._detect_contact(records, first)
         self._detect_falls()
+        if self.on_control is not None:
+            self.on_control(self)
 
     def _true_states(self, records):
         """The true ``(com_rel_stance (d, n), velocity (d, n))`` of every tick of a chunk."""
@@ -650,13 +676,13 @@ class MujocoBackend:
         # torso attitude
         if nj == 3:
             rot, pitch, roll = torso_attitude(self._qpos[:, 3:7])
-            omega = np.einsum("nij,nj->ni", rot, self._qvel[:, 3:6])
+            omega = _rotate(rot, self._qvel[:, 3:6])
         else:
             pitch, omega_y = self._qpos[:, 2], self._qvel[:, 2]
 
         # stance leg: COM height through the knee, torso attitude through the hip
         leg = foot_st - hip_st  # (n, 3) world
-        cos_leg = np.maximum(-leg[:, 2] / np.sqrt(np.einsum("ni,ni->n", leg, leg)), 0.3)
+        cos_leg = np.maximum(-leg[:, 2] / np.sqrt(_dot(leg, leg)), 0.3)
         u_st[:] = q_st
         u_st[:, k] += (g.com_height - com_z) / cos_leg
         f_st[:, k] = self._supported_mass * s.gravity / cos_leg + kd_st[k] * (qd_st[:, k] - com_vz / cos_leg)
@@ -674,7 +700,7 @@ class MujocoBackend:
         target, target_rate = self._swing_target(placement, sensor, foot_st)
         r, r_dot = target - hip_sw, target_rate - hipv_sw
         if nj == 3:
-            r_t, r_dot_t = np.einsum("nji,nj->ni", rot, r), np.einsum("nji,nj->ni", rot, r_dot)
+            r_t, r_dot_t = _rotate_back(rot, r), _rotate_back(rot, r_dot)
         else:  # R = rotation by the pitch about y
             c, sn = np.cos(pitch), np.sin(pitch)
             r_t, r_dot_t = r.copy(), r_dot.copy()
@@ -685,7 +711,7 @@ class MujocoBackend:
             )
         roll_d, pitch_d, length_d, roll_rate, pitch_rate, length_rate = leg_ik(r_t, r_dot_t)
         actual = foot_sw - hip_sw
-        u_leg = actual / np.sqrt(np.einsum("ni,ni->n", actual, actual))[:, None]  # (n, 3) world unit leg
+        u_leg = actual / np.sqrt(_dot(actual, actual))[:, None]  # (n, 3) world unit leg
         gravity_moment = s.leg_mass * s.gravity * self._leg_com
         u_sw[:, p] = pitch_d
         u_sw[:, k] = np.minimum(np.maximum(length_d - s.leg_length, s.knee_min), s.knee_max)
@@ -744,7 +770,7 @@ class MujocoBackend:
         com = self._read()[0]
         if self.variant == "3d":  # cos(tilt) = R₂₂ = 1 − 2(x² + y²) of the torso quaternion
             quat = self._qpos[:, 4:6]
-            upright = 1.0 - 2.0 * np.einsum("ni,ni->n", quat, quat) >= np.cos(g.fall_tilt)
+            upright = 1.0 - 2.0 * _dot(quat, quat) >= np.cos(g.fall_tilt)
         else:
             upright = np.abs(self._qpos[:, 2]) <= g.fall_tilt
         fell = ((com[:, 2] < g.fall_height * g.com_height) | ~upright | ~np.isfinite(com).all(axis=1)) & (

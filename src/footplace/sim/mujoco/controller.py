@@ -96,31 +96,6 @@ def leg_ik(r, r_dot):
     return roll, pitch, length, roll_rate, pitch_rate, length_rate
 
 
-def _quaternion_map():
-    """(16, 9): R.ravel() = (q ⊗ q).ravel() @ M for a unit quaternion q = (w, x, y, z)."""
-    m = np.zeros((4, 4, 3, 3))
-    w, x, y, z = range(4)
-    # R = I(w² + x² + y² + z²) − 2 (y² + z²) ... written entry by entry as quadratic forms
-    entries = {
-        (0, 0): {(w, w): 1, (x, x): 1, (y, y): -1, (z, z): -1},
-        (0, 1): {(x, y): 2, (w, z): -2},
-        (0, 2): {(x, z): 2, (w, y): 2},
-        (1, 0): {(x, y): 2, (w, z): 2},
-        (1, 1): {(w, w): 1, (x, x): -1, (y, y): 1, (z, z): -1},
-        (1, 2): {(y, z): 2, (w, x): -2},
-        (2, 0): {(x, z): 2, (w, y): -2},
-        (2, 1): {(y, z): 2, (w, x): 2},
-        (2, 2): {(w, w): 1, (x, x): -1, (y, y): -1, (z, z): 1},
-    }
-    for (i, j), terms in entries.items():
-        for (a, b), c in terms.items():
-            m[a, b, i, j] = c
-    return m.reshape(16, 9)
-
-
-_QUATERNION_MAP = _quaternion_map()
-
-
 def torso_attitude(quat):
     """Torso rotation matrix, pitch and roll from unit quaternions (w, x, y, z).
 
@@ -134,6 +109,16 @@ def torso_attitude(quat):
     Returns:
         ``(R (n, 3, 3), pitch (n,), roll (n,))`` [–], [rad], [rad].
     """
-    outer = (quat[:, :, None] * quat[:, None, :]).reshape(len(quat), 16)
-    rot = (outer @ _QUATERNION_MAP).reshape(len(quat), 3, 3)
+    # entry by entry, elementwise: a walker's numbers never depend on its batch-mates (no BLAS)
+    w, x, y, z = (quat[:, i] for i in range(4))
+    rot = np.empty((len(quat), 3, 3))
+    rot[:, 0, 0] = w * w + x * x - y * y - z * z
+    rot[:, 0, 1] = 2.0 * (x * y - w * z)
+    rot[:, 0, 2] = 2.0 * (x * z + w * y)
+    rot[:, 1, 0] = 2.0 * (x * y + w * z)
+    rot[:, 1, 1] = w * w - x * x + y * y - z * z
+    rot[:, 1, 2] = 2.0 * (y * z - w * x)
+    rot[:, 2, 0] = 2.0 * (x * z - w * y)
+    rot[:, 2, 1] = 2.0 * (y * z + w * x)
+    rot[:, 2, 2] = w * w - x * x - y * y + z * z
     return rot, np.arctan2(rot[:, 0, 2], rot[:, 2, 2]), np.arctan2(-rot[:, 1, 2], rot[:, 2, 2])

@@ -146,13 +146,20 @@ def biped_mjcf(spec: BipedSpec, variant: str = "planar") -> str:
         '  <compiler angle="radian" autolimits="true"/>\n'
         f'  <option timestep="{_f(s.timestep)}" integrator="implicitfast" gravity="0 0 {_f(-s.gravity)}"/>\n'
         '  <default><geom contype="2" conaffinity="0" condim="3"/></default>\n'
+        "  <asset>\n"  # visual only: a checker floor and a light for rendering
+        '    <texture name="grid" type="2d" builtin="checker" rgb1=".25 .3 .35" rgb2=".4 .45 .5"'
+        ' width="256" height="256" mark="edge" markrgb=".15 .15 .15"/>\n'
+        '    <material name="grid" texture="grid" texrepeat="2 2" texuniform="true"/>\n'
+        "  </asset>\n"
         "  <worldbody>\n"
-        f'    <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="1"'
+        '    <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>\n'
+        f'    <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="1" material="grid"'
         f' friction="{_f(s.friction)} {_f(s.torsional_friction)} 0.0001"/>\n'
         f'    <body name="torso" pos="0 0 {_f(hip_z)}">\n'
         f"{root}"
         f'      <geom name="torso" type="box" size="{" ".join(_f(h) for h in half)}"'
-        f' pos="0 0 {_f(s.torso_com_above_hip)}" mass="{_f(s.torso_mass)}" conaffinity="1"/>\n'
+        f' pos="0 0 {_f(s.torso_com_above_hip)}" mass="{_f(s.torso_mass)}" conaffinity="1"'
+        ' rgba=".25 .45 .8 1"/>\n'
         f"{''.join(legs)}"
         "    </body>\n"
         "  </worldbody>\n"

@@ -10,12 +10,13 @@ naming the field (``biped.<name>`` or ``gait.<name>``) at construction.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 from footplace._validate import finite, non_negative, positive
 from footplace.errors import ConfigError
 
-__all__ = ["BipedSpec", "GaitSpec"]
+__all__ = ["BipedSpec", "GaitSpec", "PushSpec"]
 
 
 def _check_positive(prefix: str, record: object, names: tuple[str, ...]) -> None:
@@ -224,3 +225,57 @@ class GaitSpec:
                 self.com_height,
                 "too low: the contracted leg cannot clear the ground by gait.swing_height",
             )
+
+
+@dataclass(frozen=True)
+class PushSpec:
+    """Pushes of a MuJoCo scenario: a horizontal force on the torso held for ``duration``.
+
+    Each walker gets ``count`` pushes whose start times are drawn uniformly in
+    ``window`` from the walker's own seed (sorted); force, duration and
+    direction are the same for every walker. The impulse F · duration changes
+    the whole-body COM velocity by F · duration / M (M the biped's mass).
+
+    Attributes:
+        count: pushes per run (0: none).
+        force: force along ``direction`` [N]; negative pushes the other way
+            (−150 at direction 0 is a backward push).
+        duration: how long each push is held [s].
+        direction: horizontal direction [deg], 0 forward (x), 90 to the left (y).
+        window: (start, end) of the interval the push start times are drawn in [s].
+    """
+
+    count: int = 1
+    force: float = 150.0
+    duration: float = 0.1
+    direction: float = 0.0
+    window: tuple = (2.0, 2.4)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.count, bool) or not isinstance(self.count, int) or self.count < 0:
+            raise ConfigError("push.count", self.count, "must be an integer >= 0")
+        for name in ("force", "direction"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"push.{name}", value, "must be a number")
+            finite(f"push.{name}", value)
+        if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)):
+            raise ConfigError("push.duration", self.duration, "must be a number")
+        positive("push.duration", self.duration)
+        window = self.window
+        if not isinstance(window, (list, tuple)) or len(window) != 2:
+            raise ConfigError("push.window", window, "must be [start, end] [s]")
+        window = tuple(float(w) for w in finite("push.window", list(window)))
+        if not 0.0 <= window[0] <= window[1]:
+            raise ConfigError("push.window", list(window), "must be [start, end] with 0 <= start <= end")
+        object.__setattr__(self, "window", window)
+        object.__setattr__(self, "force", float(self.force))
+        object.__setattr__(self, "duration", float(self.duration))
+        object.__setattr__(self, "direction", float(self.direction))
+
+    def force_vector(self, axes: int) -> tuple:
+        """The force on ``axes`` horizontal axes [N]: (F,) planar (direction 0 or 180), (Fx, Fy) 3D."""
+        angle = math.radians(self.direction)
+        if axes == 1:
+            return (self.force * round(math.cos(angle)),)
+        return (self.force * math.cos(angle), self.force * math.sin(angle))

@@ -1,0 +1,217 @@
+"""Offscreen video of a MuJoCo walk: an MP4 and a filmstrip PNG of key frames.
+
+:func:`check_render_target` is called before any simulation: the path must
+end in ``.mp4`` and lie in an existing writable folder, the MP4 writer
+(``imageio`` with the ``imageio-ffmpeg`` encoder, both in the
+``footplace[mujoco]`` extra) must import, and an offscreen OpenGL context
+must open (``MUJOCO_GL``, default ``egl``); otherwise a
+:class:`~footplace.errors.ConfigError` naming ``--render`` says why.
+
+During the run a :class:`FrameRecorder` (attached with
+:meth:`FrameRecorder.attach`) keeps walker 0's ``qpos`` every 1/fps of
+simulated time (at the controller's update times, so within one control
+period). :func:`write_render` then replays the frames through
+MuJoCo's offscreen renderer (a camera tracking the torso from the side), writes the
+MP4 and the filmstrip to temporary files beside their targets and moves
+them into place: nothing is half-written. The renderer is always closed.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from footplace.errors import ConfigError
+
+__all__ = ["FrameRecorder", "check_render_target", "filmstrip_path", "write_render"]
+
+FIELD = "--render"
+
+
+def filmstrip_path(video: Path) -> Path:
+    """The filmstrip PNG written next to ``video``: ``walk.mp4`` → ``walk_filmstrip.png``."""
+    return video.with_name(f"{video.stem}_filmstrip.png")
+
+
+_GL_CONTEXTS = {"egl": "mujoco.egl", "osmesa": "mujoco.osmesa", "glfw": "mujoco.glfw"}
+
+
+def _gl_context_class():
+    """The GL context class ``MUJOCO_GL`` names (default ``egl``), whatever mujoco chose at import."""
+    import importlib
+
+    backend = os.environ.setdefault("MUJOCO_GL", "egl").lower()
+    if backend not in _GL_CONTEXTS:
+        raise ValueError(f"MUJOCO_GL={backend!r} is none of {', '.join(_GL_CONTEXTS)}")
+    return importlib.import_module(_GL_CONTEXTS[backend]).GLContext
+
+
+def _gl_check(value):
+    try:
+        context = _gl_context_class()(8, 8)
+        try:
+            context.make_current()
+        finally:
+            context.free()
+    except Exception as exc:  # any failure of the GL stack means: no offscreen rendering here
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(
+            FIELD,
+            value,
+            f"no OpenGL backend for offscreen rendering (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {reason}",
+        ) from None
+
+
+def check_render_target(value: str) -> tuple[Path, Path]:
+    """The MP4 path and its filmstrip path, refused before any work if they cannot be written.
+
+    Raises:
+        ConfigError: (``--render``) not ``.mp4``, a missing or unwritable
+            folder, a directory in the way, no MP4 writer, no GL backend.
+    """
+    path = Path(value)
+    if path.suffix.lower() != ".mp4":
+        raise ConfigError(FIELD, value, "must end in .mp4")
+    parent = path.parent
+    if not parent.is_dir():
+        raise ConfigError(FIELD, value, f"folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(FIELD, value, f"folder {str(parent)!r} is not writable")
+    strip = filmstrip_path(path)
+    for target in (path, strip):
+        if target.exists() and not target.is_file():
+            raise ConfigError(FIELD, value, f"{str(target)!r} exists and is not a regular file")
+    try:
+        import imageio.v2  # noqa: F401
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise ConfigError(
+            FIELD, value, "needs imageio and imageio-ffmpeg: pip install 'footplace[mujoco]'"
+        ) from None
+    _gl_check(value)
+    return path, strip
+
+
+class FrameRecorder:
+    """Walker ``walker``'s ``qpos`` every ``1 / fps`` s of simulated time.
+
+    Attributes:
+        fps: frames per second of the video [1/s].
+        times: ``(frames,)`` simulated time of each frame [s].
+        qpos: ``(frames, nq)`` positions.
+    """
+
+    def __init__(self, fps: float = 30.0, walker: int = 0) -> None:
+        if not fps > 0:
+            raise ConfigError("fps", fps, "must be > 0")
+        self.fps, self.walker = float(fps), int(walker)
+        self._times: list[float] = []
+        self._qpos: list[np.ndarray] = []
+        self._next = 0.0
+
+    @classmethod
+    def attach(cls, backend, fps: float = 30.0, walker: int = 0) -> FrameRecorder:
+        """A recorder called by ``backend`` (a :class:`MujocoBackend`) after every controller update."""
+        recorder = cls(fps, walker)
+        backend.on_control = recorder
+        return recorder
+
+    def __call__(self, backend) -> None:
+        t = float(backend._time.reshape(-1)[self.walker])
+        if t + 1e-9 >= self._next:
+            self._times.append(t)
+            self._qpos.append(np.array(backend._qpos[self.walker]))
+            self._next += 1.0 / self.fps
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.array(self._times)
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return np.array(self._qpos)
+
+
+def _frames(model, qpos, width, height):
+    """RGB frames ``(height, width, 3)`` of ``qpos`` rows, rendered offscreen; the GL context is freed."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = model.body("torso").id
+    camera.distance, camera.azimuth, camera.elevation = 2.6, 125.0, -10.0
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    gl = _gl_context_class()(width, height)
+    gl.make_current()
+    context = None
+    try:
+        scene = mujoco.MjvScene(model, maxgeom=1000)
+        option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
+        context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, context)
+        viewport = mujoco.MjrRect(0, 0, width, height)
+        rgb = np.empty((height, width, 3), np.uint8)
+        for q in qpos:
+            data.qpos[:] = q
+            mujoco.mj_forward(model, data)
+            mujoco.mjv_updateScene(model, data, option, perturb, camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
+            mujoco.mjr_render(viewport, scene, context)
+            mujoco.mjr_readPixels(rgb, None, viewport, context)
+            yield np.flipud(rgb).copy()  # OpenGL's rows run bottom-up
+    finally:
+        if context is not None:
+            context.free()
+        gl.free()
+
+
+def _temporary(target: Path) -> Path:
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent)
+    os.close(fd)
+    return Path(name)
+
+
+def write_render(
+    backend, recorder: FrameRecorder, video: Path, strip: Path, *, width=640, height=480, key_frames=6
+) -> list[Path]:
+    """Write the recorded walk as ``video`` (MP4, H.264) and ``strip`` (``key_frames`` frames side by side).
+
+    Returns the two paths. Raises :class:`ConfigError` (``--render``) if nothing was recorded.
+    """
+    import imageio.v2 as imageio
+
+    qpos = recorder.qpos
+    if len(qpos) == 0:
+        raise ConfigError(FIELD, str(video), "no frames were recorded")
+    picks = set(np.linspace(0, len(qpos) - 1, key_frames).round().astype(int).tolist())
+    chosen = []
+    tmp_video, tmp_strip = _temporary(video), _temporary(strip)
+    try:
+        writer = imageio.get_writer(
+            tmp_video, format="FFMPEG", fps=recorder.fps, codec="libx264", quality=7, macro_block_size=8
+        )
+        try:
+            for i, frame in enumerate(_frames(backend.layout.model, qpos, width, height)):
+                writer.append_data(frame)
+                if i in picks:
+                    chosen.append(frame)
+        finally:
+            writer.close()
+        gap = np.full((height, 4, 3), 255, np.uint8)
+        tiles = [part for frame in chosen for part in (frame, gap)][:-1]
+        imageio.imwrite(tmp_strip, np.concatenate(tiles, axis=1), format="PNG")
+        mask = os.umask(0)
+        os.umask(mask)
+        for tmp in (tmp_video, tmp_strip):
+            os.chmod(tmp, 0o666 & ~mask)  # mkstemp made them private
+        os.replace(tmp_video, video)
+        os.replace(tmp_strip, strip)
+    finally:
+        for tmp in (tmp_video, tmp_strip):
+            if tmp.exists():
+                tmp.unlink()
+    return [video, strip]
