@@ -1,42 +1,47 @@
-"""PNG plots of a benchmark summary (matplotlib, no display needed).
+"""Plots of a benchmark summary (matplotlib, no display needed; PNG, SVG or PDF).
 
 - error against sensor lag, one line per controller (``sweep == "lag"``);
 - error against noise SNR, one line per controller (``sweep == "noise"``);
+  both with a lower panel of the share of seeds that fell, and a cross on
+  every point whose median leaves fallen seeds out;
 - heat map controllers × scenarios of the median true steady-state error
   over all seeds (log colour scale; a seed that fell counts as +inf, so a
-  cell where most seeds fell is drawn as "fell").
+  cell where most seeds fell is drawn as "fell"). Columns: the paper's
+  cases, then each sweep in the numeric order of its value; rows: the
+  controllers by mean rank over the scenarios (best on top).
+
+Every controller keeps the style of :func:`footplace.plots.style.controller_style`.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-__all__ = ["figure_heatmap", "figure_sweep", "write_plots"]
+from footplace.plots.style import DPI, FORMATS, controller_style, figure_context
+
+__all__ = ["FLOOR", "figure_heatmap", "figure_sweep", "heatmap_order", "write_plots"]
 
 FLOOR = 1e-6
 """Smallest error drawn on the log scales [m/s]; smaller ones (exact cases) are clipped to it."""
 
-
-_MARKERS = "osD^v<>pPX*h"
-
-
-def _styles(controllers):
-    """Colour and marker per controller, stable across the figures of one summary."""
-    return {c: (f"C{i % 10}", _MARKERS[i % len(_MARKERS)]) for i, c in enumerate(controllers)}
+_LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
 
 
 def figure_sweep(
     summary, sweep: str, *, xlabel: str, scale: float = 1.0, invert_x: bool = False
 ) -> Figure | None:
-    """Median (line) and p90 (dashed) true SSE against a sweep's value, per controller.
+    """Median (line) and p90 (dashed) true SSE against a sweep's value, per controller; falls below.
 
-    Only seeds that walked to the end enter; a point where every seed fell
-    is left out, and the fall rate is marked above the line when not zero.
+    The upper panel's statistics are over the seeds that walked to the end;
+    a point where some seeds fell carries a black cross, one where every
+    seed fell has no error to draw. The lower panel gives the share of seeds
+    that fell (0 % for most), so no fall is silently dropped.
 
     Args:
         summary: :func:`~footplace.benchmark.report.summarize` output.
@@ -52,40 +57,99 @@ def figure_sweep(
     if rows.empty:
         return None
     controllers = list(dict.fromkeys(rows["controller"]))
-    styles = _styles(list(dict.fromkeys(summary["controller"])))
-    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
-    ax = fig.subplots()
-    for controller in controllers:
-        r = rows[rows["controller"] == controller].sort_values("sweep_value")
-        x = r["sweep_value"].to_numpy() * scale
-        median = np.clip(r["sse_true_median"].to_numpy(dtype=float), FLOOR, None)
-        p90 = np.clip(r["sse_true_p90"].to_numpy(dtype=float), FLOOR, None)
-        color, marker = styles[controller]
-        ax.plot(x, median, "-", marker=marker, color=color, lw=1.4, ms=4, mfc="none", label=controller)
-        ax.plot(x, p90, "--", color=color, lw=0.8, alpha=0.7)
-        for xi, yi, fall in zip(x, median, r["fall_rate"].to_numpy(), strict=True):
-            if fall > 0 and np.isfinite(yi):
-                ax.annotate(
-                    f"{fall:.0%} fell",
-                    (xi, yi),
-                    fontsize=6,
-                    color=color,
-                    textcoords="offset points",
-                    xytext=(2, 4),
-                )
-    ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("true steady-state error [m/s]")
-    ax.set_title(f"{sweep} sweep: median (solid) and p90 (dashed) over seeds that walked")
-    if invert_x:
-        ax.invert_xaxis()
-    ax.grid(True, which="both", lw=0.3, alpha=0.5)
-    ax.legend(fontsize=7, ncol=2)
+    with figure_context():
+        fig = Figure(figsize=(11.0, 7.0), layout="constrained")
+        ax, fall_ax = fig.subplots(2, 1, sharex=True, height_ratios=[3.0, 1.0])
+        crossed = False
+        for controller in controllers:
+            r = rows[rows["controller"] == controller].sort_values("sweep_value")
+            x = r["sweep_value"].to_numpy(dtype=float) * scale
+            median = np.clip(r["sse_true_median"].to_numpy(dtype=float), FLOOR, None)
+            p90 = np.clip(r["sse_true_p90"].to_numpy(dtype=float), FLOOR, None)
+            fall = r["fall_rate"].to_numpy(dtype=float)
+            style = controller_style(controller)
+            ax.plot(x, median, color=style.color, marker=style.marker, ls=style.linestyle, lw=1.6, ms=7,
+                    mfc="none", mew=1.4, label=controller)  # fmt: skip
+            ax.plot(x, p90, color=style.color, ls="--", lw=0.8, alpha=0.6)
+            some = (fall > 0) & np.isfinite(median)
+            if some.any():
+                crossed = True
+                ax.plot(x[some], median[some], ls="none", marker="x", ms=10, mew=1.6, color="black", zorder=5)
+            fall_ax.plot(x, 100 * fall, color=style.color, marker=style.marker, ls=style.linestyle, lw=1.2,
+                         ms=6, mfc="none")  # fmt: skip
+        if crossed:
+            ax.plot([], [], ls="none", marker="x", ms=10, mew=1.6, color="black", label="some seeds fell")
+        ax.plot([], [], color="0.3", ls="--", lw=0.8, label="p90 (dashed)")
+        ax.set_yscale("log")
+        ax.set_ylabel("true steady-state error [m/s]")
+        ax.set_title(f"{sweep} sweep: median (solid) and p90 (dashed) over the seeds that walked")
+        ax.legend(ncol=1, **_LEGEND)
+        fall_ax.set_ylabel("fell [% of seeds]")
+        fall_ax.set_ylim(-5, 105)
+        fall_ax.set_xlabel(xlabel)
+        if invert_x:
+            ax.invert_xaxis()
+        ax.grid(True, which="both", lw=0.3, alpha=0.5)
     return fig
 
 
+def _natural(name: str):
+    """Sort key reading runs of digits as numbers (``lag_tau10ms`` after ``lag_tau5ms``)."""
+    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", name)]
+
+
+def heatmap_order(summary, scenarios, controllers) -> tuple[list[str], list[str]]:
+    """Columns and rows of the heat map.
+
+    Columns: scenarios outside any sweep first (in the given order), then the
+    sweeps in order of first appearance, each by its numeric sweep value
+    (names with numbers in natural order where a sweep has no value). Rows:
+    controllers by mean rank of ``sse_true_median_all`` over the scenarios
+    (ties: lower median of it, then the given order).
+    """
+    meta = summary.drop_duplicates("scenario").set_index("scenario")
+    sweeps: dict[str, int] = {}
+    keys = {}
+    for position, name in enumerate(scenarios):
+        sweep = str(meta["sweep"].get(name, "")) if name in meta.index else ""
+        sweep = "" if sweep in ("nan", "None") else sweep
+        value = float(meta["sweep_value"].get(name, math.nan)) if name in meta.index else math.nan
+        group = sweeps.setdefault(sweep, len(sweeps)) if sweep else -1
+        keys[name] = (group, position if not sweep else 0, value if math.isfinite(value) else math.inf,
+                      _natural(name))  # fmt: skip
+    columns = sorted(scenarios, key=keys.__getitem__)
+    wide = summary.pivot(index="scenario", columns="controller", values="sse_true_median_all")
+    wide = wide.reindex(index=list(scenarios), columns=list(controllers))
+    ranks = wide.rank(axis=1, method="average").mean(axis=0)
+    overall = wide.median(axis=0)
+    given = {c: i for i, c in enumerate(controllers)}
+    rows = sorted(
+        controllers,
+        key=lambda c: (
+            float(ranks.get(c, math.inf)) if np.isfinite(ranks.get(c, math.inf)) else math.inf,
+            float(overall.get(c, math.inf)) if np.isfinite(overall.get(c, math.inf)) else math.inf,
+            given[c],
+        ),
+    )
+    return columns, rows
+
+
+def _cell(v: float) -> str:
+    """A cell's label: two significant digits with a short exponent (``8.4e-5``)."""
+    if math.isinf(v):
+        return "fell"
+    if v < FLOOR:
+        return "≈0"
+    mantissa, exponent = f"{v:.1e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
 def figure_heatmap(summary, scenarios, controllers) -> Figure:
-    """Controllers × scenarios heat map of ``sse_true_median_all`` (log colours)."""
+    """Controllers × scenarios heat map of ``sse_true_median_all`` (log colours).
+
+    Columns and rows are ordered by :func:`heatmap_order`.
+    """
+    scenarios, controllers = heatmap_order(summary, list(scenarios), list(controllers))
     wide = summary.pivot(index="controller", columns="scenario", values="sse_true_median_all")
     wide = wide.reindex(index=controllers, columns=scenarios)
     values = wide.to_numpy(dtype=float)  # (controllers, scenarios)
@@ -93,60 +157,66 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
     vmax = max(float(finite.max()) if finite.size else 1.0, FLOOR * 10)
     vmin = max(min(float(finite.min()) if finite.size else FLOOR, vmax / 10), FLOOR)
     shown = np.where(np.isfinite(values), np.clip(values, vmin, None), np.nan)
-    width = max(6.0, 0.32 * len(scenarios) + 2.5)
-    height = max(2.5, 0.42 * len(controllers) + 2.2)
-    fig = Figure(figsize=(width, height), layout="constrained")
-    ax = fig.subplots()
-    ax.set_facecolor("0.25")  # NaN cells: the median seed fell
-    cmap = "viridis"
-    image = ax.imshow(
-        np.ma.masked_invalid(shown), aspect="auto", cmap=cmap, norm=LogNorm(vmin=vmin, vmax=vmax)
-    )
-    for i in range(values.shape[0]):
-        for j in range(values.shape[1]):
-            v = values[i, j]
-            if math.isnan(v):
-                continue
-            text = "fell" if math.isinf(v) else f"{v:.0e}" if v >= FLOOR else "≈0"
-            ax.text(
-                j,
-                i,
-                text,
-                ha="center",
-                va="center",
-                fontsize=5,
-                color="white" if not np.isfinite(v) or v < math.sqrt(vmin * vmax) else "black",
-            )
-    ax.set_xticks(
-        range(len(scenarios)), [s.removeprefix("sweeps/") for s in scenarios], rotation=90, fontsize=7
-    )
-    ax.set_yticks(range(len(controllers)), controllers, fontsize=8)
-    ax.set_title("median true steady-state error over all seeds [m/s] (a fall counts as ∞)", fontsize=9)
-    fig.colorbar(image, ax=ax, label="[m/s]", shrink=0.9)
+    width = max(7.0, 0.56 * len(scenarios) + 3.5)
+    height = max(3.0, 0.42 * len(controllers) + 2.6)
+    with figure_context():
+        fig = Figure(figsize=(width, height), layout="constrained")
+        ax = fig.subplots()
+        ax.grid(False)
+        ax.set_facecolor("0.25")  # NaN cells: the median seed fell
+        image = ax.imshow(
+            np.ma.masked_invalid(shown), aspect="auto", cmap="viridis", norm=LogNorm(vmin=vmin, vmax=vmax)
+        )
+        for i in range(values.shape[0]):
+            for j in range(values.shape[1]):
+                v = values[i, j]
+                if math.isnan(v):
+                    continue
+                dark = not np.isfinite(v) or v < math.sqrt(vmin * vmax)
+                ax.text(j, i, _cell(v), ha="center", va="center", fontsize=7.5,
+                        color="white" if dark else "black")  # fmt: skip
+        sweeps = summary.drop_duplicates("scenario").set_index("scenario")["sweep"]
+        groups = [str(sweeps.get(s, "")) for s in scenarios]
+        for j in range(1, len(scenarios)):
+            if groups[j] != groups[j - 1]:
+                ax.axvline(j - 0.5, color="white", lw=2.0)
+        ax.set_xticks(range(len(scenarios)), [s.removeprefix("sweeps/") for s in scenarios], rotation=90)
+        ax.set_yticks(range(len(controllers)), controllers)
+        ax.set_ylabel("controller (best mean rank on top)")
+        ax.set_title("median true steady-state error over all seeds [m/s] (a fall counts as ∞)")
+        fig.colorbar(image, ax=ax, label="true SSE [m/s]", shrink=0.9)
     return fig
 
 
-def write_plots(summary, out_dir, scenarios, controllers, *, save=None) -> list[Path]:
-    """Write the benchmark's PNGs into ``out_dir``; returns their paths.
+def write_plots(summary, out_dir, scenarios, controllers, *, save=None, fmt: str = "png") -> list[Path]:
+    """Write the benchmark's plots into ``out_dir``; returns their paths.
 
     Args:
         save: ``(figure, path)`` → None, the writer (default ``figure.savefig``);
             the caller passes an atomic one.
+        fmt: ``"png"``, ``"svg"`` or ``"pdf"`` (the files' ending).
     """
+    from footplace.errors import ConfigError
+
+    fmt = str(fmt).lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
     out = Path(out_dir)
-    save = save or (lambda fig, path: fig.savefig(path, dpi=110))
+    save = save or (lambda fig, path: fig.savefig(path, dpi=DPI, format=path.suffix[1:]))
     figures = {
-        "error_vs_lag.png": figure_sweep(
+        "error_vs_lag": lambda: figure_sweep(
             summary, "lag", xlabel="sensor lag: filter τ + transport delay [ms]", scale=1000.0
         ),
-        "error_vs_noise.png": figure_sweep(
+        "error_vs_noise": lambda: figure_sweep(
             summary, "noise", xlabel="noise SNR [dB] (more noise →)", invert_x=True
         ),
-        "heatmap_true_error.png": figure_heatmap(summary, scenarios, controllers),
+        "heatmap_true_error": lambda: figure_heatmap(summary, scenarios, controllers),
     }
     written = []
-    for name, fig in figures.items():
+    for name, make in figures.items():
+        fig = make()
         if fig is not None:
-            save(fig, out / name)
-            written.append(out / name)
+            path = out / f"{name}.{fmt}"
+            save(fig, path)
+            written.append(path)
     return written

@@ -1,7 +1,9 @@
-"""A small progress bar for the sweep, on stderr.
+"""The sweep's progress bar on stderr, drawn by tqdm.
 
-On a terminal it redraws one line (at most 10 times a second); elsewhere
-(logs, CI) it prints a line at every further 10 % so a log stays short.
+On a terminal tqdm redraws one line (at most 10 times a second); elsewhere
+(logs, CI) a line is printed at every further 10 % so a log stays short and
+free of carriage returns. :func:`starting` prints the line shown while the
+executor starts (a Dask cluster takes a few seconds before the first batch).
 """
 
 from __future__ import annotations
@@ -9,16 +11,22 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress"]
+from tqdm import tqdm
+
+__all__ = ["Progress", "starting"]
 
 
-def _clock(seconds: float) -> str:
-    seconds = int(round(seconds))
-    return f"{seconds // 60:02d}:{seconds % 60:02d}"
+def starting(what: str, tasks: int, walkers: int, *, enabled: bool = True, stream=None) -> None:
+    """One line saying that ``what`` (the executor) is starting for ``tasks`` batches of ``walkers`` runs."""
+    if not enabled:
+        return
+    stream = sys.stderr if stream is None else stream
+    stream.write(f"benchmark: starting {what} for {walkers} runs in {tasks} batches …\n")
+    stream.flush()
 
 
 class Progress:
-    """Progress of ``total`` walkers in ``tasks`` batches.
+    """Progress of ``total`` walkers (runs) in ``tasks`` batches.
 
     Args:
         total: walkers to simulate.
@@ -36,53 +44,57 @@ class Progress:
         self.stream = sys.stderr if stream is None else stream
         self._tty = enabled and hasattr(self.stream, "isatty") and self.stream.isatty()
         self._start = time.perf_counter()
-        self._drawn = 0.0
         self._decile = -1
+        self._bar = None
+        if self._tty:
+            self._bar = tqdm(
+                total=self.total, desc="benchmark", unit="run", file=self.stream, mininterval=0.1, leave=True,
+                dynamic_ncols=True, postfix=self._postfix(),
+            )  # fmt: skip
+
+    def _postfix(self) -> str:
+        return f"{self.tasks_done}/{self.tasks} batches"
 
     def reset(self):
         """Restart the clock and the counts."""
         self.done = self.tasks_done = 0
         self._start = time.perf_counter()
         self._decile = -1
+        if self._bar is not None:
+            self._bar.reset(total=self.total)
 
     def update(self, walkers: int):
         """One more batch of ``walkers`` is done."""
         self.done += walkers
         self.tasks_done += 1
-        self._draw(final=self.tasks_done >= self.tasks)
-
-    def line(self) -> str:
-        """The current progress as one line of text."""
-        fraction = self.done / self.total if self.total else 1.0
-        width = 24
-        filled = int(round(fraction * width))
-        elapsed = time.perf_counter() - self._start
-        eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
-        eta_text = _clock(eta) if eta == eta else "--:--"
-        return (
-            f"benchmark {fraction:4.0%} |{'#' * filled}{'.' * (width - filled)}| "
-            f"{self.tasks_done}/{self.tasks} batches, {self.done}/{self.total} runs, "
-            f"{_clock(elapsed)} elapsed, ETA {eta_text}"
-        )
-
-    def _draw(self, final=False):
         if not self.enabled:
             return
-        now = time.perf_counter()
-        if self._tty:
-            if final or now - self._drawn >= 0.1:
-                self.stream.write("\r" + self.line() + ("\n" if final else ""))
-                self.stream.flush()
-                self._drawn = now
+        if self._bar is not None:
+            self._bar.set_postfix_str(self._postfix(), refresh=False)
+            self._bar.update(walkers)
+            if self.tasks_done >= self.tasks:
+                self._bar.close()
             return
         decile = int(10 * self.done / self.total) if self.total else 10
-        if decile > self._decile or final:
+        if decile > self._decile or self.tasks_done >= self.tasks:
             self._decile = decile
             self.stream.write(self.line() + "\n")
             self.stream.flush()
 
+    def line(self) -> str:
+        """The current progress as one line of text (tqdm's format)."""
+        return tqdm.format_meter(
+            self.done,
+            self.total,
+            time.perf_counter() - self._start,
+            prefix="benchmark",
+            unit="run",
+            ncols=100,
+            ascii=True,  # a log file: no block characters
+            postfix=self._postfix(),
+        )
+
     def close(self):
         """End the line on a terminal if the sweep stopped early."""
-        if self._tty and self.tasks_done < self.tasks:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self._bar is not None:
+            self._bar.close()

@@ -9,7 +9,7 @@ options, the executor), and only then creates the output directory:
     OUT/results.parquet, OUT/results.csv   one row per scenario × controller × seed
     OUT/summary.csv                        median, p90, rates per scenario × controller
     OUT/leaderboard.md                     controllers ranked
-    OUT/error_vs_lag.png, OUT/error_vs_noise.png, OUT/heatmap_true_error.png
+    OUT/error_vs_lag.png, OUT/error_vs_noise.png, OUT/heatmap_true_error.png (or .svg, .pdf)
     OUT/run.json                           what ran, where, how long
 
 Before any work every point is checked against the :class:`~footplace.benchmark.checks.Limits`
@@ -54,10 +54,11 @@ from footplace.benchmark.execute import (
 from footplace.benchmark.figures import write_plots
 from footplace.benchmark.outdir import OutLock, publish
 from footplace.benchmark.points import select_points
-from footplace.benchmark.progress import Progress
+from footplace.benchmark.progress import Progress, starting
 from footplace.benchmark.report import leaderboard, summarize, tidy_table
 from footplace.benchmark.tasks import DEFAULT_BATCH_SIZE, code_fingerprint, error_rows, normalize, plan_tasks
-from footplace.errors import ConfigError, UnknownNameError
+from footplace.errors import ConfigError
+from footplace.plots.style import DPI, FORMATS
 
 __all__ = ["DEFAULT_OUT", "DEFAULT_SEEDS", "BenchmarkResult", "resolve_methods", "run_benchmark"]
 
@@ -119,16 +120,19 @@ def _split(values: Iterable[str] | str | None) -> list[str] | None:
 
 
 def resolve_methods(methods=None) -> list[str]:
-    """Controller names, checked against the registry as it is now.
+    """Controller names, each checked with :func:`~footplace.control.registry.resolve_policy`.
 
     Args:
-        methods: names, each possibly comma-separated; None: every
-            registered controller, in registration order.
+        methods: names, each possibly comma-separated: built-in, entry-point
+            (``footplace.policies``) or ``package.module:Class``; None: every
+            built-in controller, in registration order.
 
     Raises:
-        UnknownNameError: a name is not in ``footplace.control.POLICIES``.
+        UnknownNameError: a name is neither built in nor registered.
+        ConfigError: an import path that does not give a policy.
     """
     from footplace.control import POLICIES
+    from footplace.control.registry import resolve_policy
 
     names = _split(methods)
     if names is None:
@@ -136,8 +140,7 @@ def resolve_methods(methods=None) -> list[str]:
     if not names:
         raise ConfigError("--methods", methods, "selects no controller")
     for name in names:
-        if name not in POLICIES:
-            raise UnknownNameError("method", name, sorted(POLICIES))
+        resolve_policy(name)
     return list(dict.fromkeys(names))
 
 
@@ -218,6 +221,7 @@ def run_benchmark(
     progress: bool = True,
     stream=None,
     limits=None,
+    fmt: str = "png",
 ) -> BenchmarkResult:
     """Run every selected scenario × controller over ``seeds`` seeds and write the reports.
 
@@ -240,6 +244,7 @@ def run_benchmark(
             a line when corrupt parts are recomputed.
         limits: :class:`~footplace.benchmark.checks.Limits`, a mapping or
             ``NAME=VALUE`` strings overriding its defaults (``--limit``).
+        fmt: the plots' file format, ``"png"``, ``"svg"`` or ``"pdf"`` (``--format``).
 
     Returns:
         the result; :attr:`BenchmarkResult.failed` lists batches that raised
@@ -256,6 +261,9 @@ def run_benchmark(
     _pandas()
     stream = sys.stderr if stream is None else stream
     limits = parse_limits(limits)
+    fmt = str(fmt).lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
     overrides = list(overrides)
     seeds = _count("--seeds", seeds, 1, limits.seeds, "seeds")
     batch_size = _count("--batch-size", batch_size, 1)
@@ -304,6 +312,14 @@ def run_benchmark(
                 executor = InProcessExecutor()
             failed = []
             pd = _pandas()
+            if isinstance(executor, DaskExecutor) and scheduler is None:  # a LocalCluster takes seconds
+                starting(
+                    executor.description,
+                    len(pending),
+                    sum(t.walkers for t in pending),
+                    enabled=progress and bool(pending),
+                    stream=stream,
+                )
             with executor:  # connects, or starts the cluster: the last check before writing
                 try:
                     parts_dir.mkdir(parents=True, exist_ok=True)
@@ -378,7 +394,8 @@ def run_benchmark(
                     folder,
                     names,
                     methods,
-                    save=lambda fig, path: fig.savefig(path, dpi=110, format="png"),
+                    save=lambda fig, path: fig.savefig(path, dpi=DPI, format=fmt),
+                    fmt=fmt,
                 ),
             )
     except BaseException:

@@ -1,0 +1,207 @@
+"""Your own controller in one file (issue 10): entry points, import paths, the example plug-in package.
+
+The example package ``examples/plugin`` is installed with pip into a
+temporary target folder that only the subprocesses of these tests see
+(``PYTHONPATH``): the test environment itself is not changed. Through it the
+controller runs in ``footplace simulate`` (by entry-point name and by import
+path) and in a 2-worker Dask benchmark, whose workers must import it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import subprocess
+import sys
+from importlib.metadata import EntryPoint
+from pathlib import Path
+
+import pytest
+
+from footplace.benchmark.progress import Progress, starting
+from footplace.control import LipPolicy, OnlineEstimationPolicy, registry
+from footplace.control.registry import available_policies, make_policy, resolve_policy
+from footplace.errors import ConfigError, UnknownNameError
+
+ROOT = Path(__file__).resolve().parents[1]
+FOOTPLACE = [sys.executable, "-m", "footplace.cli"]
+
+
+# -- resolution, in process ----------------------------------------------------------
+def test_resolve_by_builtin_name_and_by_import_path():
+    assert resolve_policy("lip") is LipPolicy
+    assert resolve_policy("footplace.control.online:OnlineEstimationPolicy") is OnlineEstimationPolicy
+    policy = make_policy("footplace.control.lip:LipPolicy", n=2)
+    assert isinstance(policy, LipPolicy) and policy.n == 2
+
+
+@pytest.mark.parametrize(
+    ("method", "message"),
+    [
+        ("no_such_pkg.mod:Policy", "is its package installed"),
+        ("footplace.control.lip:Nope", "has no 'Nope'"),
+        ("footplace.control:StepRecord", "not a concrete footplace.control.Policy"),
+        ("footplace.control.base:Policy", "not a concrete"),  # abstract
+        (":LipPolicy", "package.module:ClassName"),
+    ],
+)
+def test_a_bad_import_path_is_a_config_error_naming_it(method, message):
+    with pytest.raises(ConfigError, match=message) as info:
+        resolve_policy(method)
+    assert method in str(info.value)
+
+
+def _fake_entry_points(monkeypatch, *points):
+    eps = [EntryPoint(name, value, registry.ENTRY_POINT_GROUP) for name, value in points]
+    monkeypatch.setattr(registry, "entry_points", lambda group: [e for e in eps if e.group == group])
+
+
+def test_entry_points_resolve_by_name_and_never_shadow_a_builtin(monkeypatch):
+    _fake_entry_points(
+        monkeypatch,
+        ("mine", "footplace.control.online:OnlineEstimationPolicy"),
+        ("lip", "footplace.control.online:OnlineEstimationPolicy"),  # may not replace the built-in
+        ("broken", "no_such_pkg:Thing"),
+    )
+    assert resolve_policy("mine") is OnlineEstimationPolicy
+    assert resolve_policy("lip") is LipPolicy
+    listed = available_policies()
+    assert listed["mine"] == "entry point footplace.control.online:OnlineEstimationPolicy"
+    assert listed["lip"] == "footplace.control.lip"
+    with pytest.raises(ConfigError, match="fails to load"):
+        resolve_policy("broken")
+    with pytest.raises(UnknownNameError) as info:
+        resolve_policy("mien")
+    assert "mine" in info.value.known  # so "did you mean" can find plug-ins too
+
+
+# -- progress (tqdm) ------------------------------------------------------------------
+def test_progress_in_a_log_prints_a_line_per_tenth_and_a_start_line():
+    stream = io.StringIO()
+    starting("Dask LocalCluster of 2 worker processes", 20, 200, stream=stream)
+    bar = Progress(200, 20, stream=stream)  # StringIO is not a terminal: log lines, no \r
+    for _ in range(20):
+        bar.update(10)
+    bar.close()
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("benchmark: starting Dask LocalCluster of 2 worker processes for 200 runs")
+    assert len(lines) == 1 + 11 and "\r" not in stream.getvalue()  # the first batch, then every 10 %
+    assert "  5%" in lines[1] and " 10%" in lines[2]
+    assert "100%" in lines[-1] and "200/200" in lines[-1] and "20/20 batches" in lines[-1]
+    quiet = io.StringIO()
+    Progress(10, 1, enabled=False, stream=quiet).update(10)
+    starting("x", 1, 1, enabled=False, stream=quiet)
+    assert quiet.getvalue() == ""
+
+
+# -- the example package, installed where only subprocesses see it ----------------------
+@pytest.fixture(scope="module")
+def plugin_env(tmp_path_factory):
+    target = tmp_path_factory.mktemp("plugin-site")
+    build = tmp_path_factory.mktemp("plugin-src")
+    source = build / "plugin"
+    source.mkdir()
+    for name in (
+        "pyproject.toml",
+        "footplace_offset_lip.py",
+    ):  # a copy: the build leaves no files in examples/
+        (source / name).write_bytes((ROOT / "examples" / "plugin" / name).read_bytes())
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--target",
+            str(target),
+            str(source),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(target), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def _run(env, *args, timeout=300):
+    return subprocess.run([*FOOTPLACE, *args], capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def _simulate(env, method, scenario="case4"):
+    done = _run(env, "simulate", "--scenario", scenario, "--method", method, "--json")
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
+def test_the_plugin_is_listed_and_runs_by_entry_point_name_and_by_import_path(plugin_env):
+    listing = _run(plugin_env, "controllers")
+    assert listing.returncode == 0
+    assert any(
+        line.startswith("offset_lip") and "entry point footplace_offset_lip:OffsetLipPolicy" in line
+        for line in listing.stdout.splitlines()
+    ), listing.stdout
+    by_name = _simulate(plugin_env, "offset_lip")
+    by_path = _simulate(plugin_env, "footplace_offset_lip:OffsetLipPolicy")
+    lip = _simulate(plugin_env, "lip")
+    assert by_name["sse_true"] == by_path["sse_true"]
+    assert by_name["alpha"] == by_path["alpha"]
+    # it is the plug-in that walked: it learned an offset (its α3) and beats the fixed LIP model 3x
+    assert lip["alpha"][2] == 0.0 and by_name["alpha"][2] > 0.05
+    assert by_name["sse_true"] < lip["sse_true"] / 3
+    near = _run(plugin_env, "simulate", "--scenario", "case4", "--method", "offset_lp")
+    assert near.returncode == 2 and "did you mean 'offset_lip'" in near.stderr
+
+
+def test_the_plugin_is_not_visible_without_its_package():
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    done = _run(env, "simulate", "--scenario", "case4", "--method", "offset_lip")
+    assert done.returncode == 2 and "unknown method 'offset_lip'" in done.stderr
+
+
+def test_the_plugin_runs_in_a_two_worker_benchmark(plugin_env, tmp_path):
+    out = tmp_path / "bench"
+    done = _run(
+        plugin_env,
+        "benchmark",
+        "--scenarios", "case4",
+        "--methods", "offset_lip,footplace_offset_lip:OffsetLipPolicy,lip",
+        "--seeds", "2",
+        "--batch-size", "1",
+        "--workers", "2",
+        "--set", "walker.steps=20",
+        "--format", "svg",
+        "--out", str(out),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "benchmark: starting Dask LocalCluster of 2 worker processes" in done.stderr
+    manifest = json.loads((out / "run.json").read_text())
+    assert manifest["executor"] == "Dask LocalCluster of 2 worker processes"
+    assert manifest["computed"] == manifest["tasks"] == 6  # one batch per seed: both workers busy
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    by = {}
+    for row in rows:
+        assert row["status"] == "ok", row
+        by.setdefault(row["controller"], []).append(float(row["sse_true"]))
+    assert by["offset_lip"] == by["footplace_offset_lip:OffsetLipPolicy"]  # the same class, on workers
+    assert max(by["offset_lip"]) < min(by["lip"]) / 3
+    assert (out / "heatmap_true_error.svg").read_bytes().startswith(b"<?xml")
+    assert not list(out.glob("*.png"))
+
+
+def test_the_docs_example_is_the_example_package_code():
+    """docs/own-controller.md shows the example's code, not a drifted copy."""
+    doc = (ROOT / "docs" / "own-controller.md").read_text()
+    block = doc.split("```python\n", 1)[1].split("```", 1)[0]
+    module = (ROOT / "examples" / "plugin" / "footplace_offset_lip.py").read_text()
+    code = [line.split("  #")[0].rstrip() for line in module.splitlines()]
+    for line in block.splitlines():
+        line = line.split("  #")[0].rstrip()
+        if line.strip() and not line.strip().startswith(('"""', "#")):
+            assert line in code, line
