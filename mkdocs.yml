@@ -11,8 +11,13 @@ theme:
 nav:
   - Home: index.md
   - The study: study.md
+  - Walking in 3D: 3d.md
+  - Realistic noise: noise.md
+  - The MuJoCo biped: mujoco.md
+  - Reliability: reliability.md
   - Benchmark: benchmark.md
   - Controllers: controllers.md
+  - Write your own controller: own-controller.md
   - Performance: performance.md
   - Assumptions: assumptions.md
   - API reference:

@@ -28,7 +28,7 @@ from footplace.errors import ConfigError, ScenarioError, UnknownNameError  # noq
 from footplace.experiments import list_scenarios  # noqa: E402
 
 # 2 scenarios × 2 methods × 3 seeds, 8 steps (4 s) each
-TINY = ["--scenarios", "case1,case2", "--methods", "lip,online", "--seeds", "3", "--set", "walker.steps=8"]
+TINY = ["--scenarios", "case1,case2", "--methods", "lip,online", "--seeds", "3", "--set", "walker.steps=20"]
 
 
 def bench(out, *extra):
@@ -127,7 +127,7 @@ def test_default_methods_follow_the_registry(monkeypatch):
     class Extra(Policy):
         name = "extra_for_test"
 
-        def _plan(self, x0, v0, vd):
+        def place(self, x0, v0, vd):
             return self.lip_placement(x0, v0, vd)
 
     monkeypatch.setitem(POLICIES, Extra.name, Extra)
@@ -196,7 +196,7 @@ class NaNPolicy(Policy):
 
     name = "broken_nan"
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         return np.full(self.batch, np.nan)
 
     def plan(self, touchdown, *args, **kwargs):  # bypasses the base class's LIP fallback
@@ -208,7 +208,7 @@ class RaisingPolicy(Policy):
 
     name = "broken_raise"
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         raise RuntimeError("boom")
 
 
@@ -226,7 +226,7 @@ def test_broken_controllers_are_reported_per_seed(tmp_path, monkeypatch, capfd):
             "--seeds",
             "3",
             "--set",
-            "walker.steps=6",
+            "walker.steps=20",
             "--workers",
             "0",
             "--no-progress",

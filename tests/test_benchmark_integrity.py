@@ -36,7 +36,7 @@ from footplace.cli import main  # noqa: E402
 from footplace.control import POLICIES, Policy  # noqa: E402
 
 # 2 scenarios × 2 methods × 3 seeds, 8 steps (4 s) each: 2 batches
-SCENARIOS, METHODS, SEEDS, STEPS = "case1,case2", "lip,online", 3, "walker.steps=8"
+SCENARIOS, METHODS, SEEDS, STEPS = "case1,case2", "lip,online", 3, "walker.steps=20"
 TINY = ["--scenarios", SCENARIOS, "--methods", METHODS, "--seeds", str(SEEDS), "--set", STEPS]
 
 
@@ -157,7 +157,7 @@ class FlakyPolicy(Policy):
     name = "flaky_memory"
     FAIL = True
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         if FlakyPolicy.FAIL:
             raise MemoryError("Unable to allocate 7.28 TiB")
         return self.lip_placement(x0, v0, vd)
@@ -168,7 +168,7 @@ class NaNPolicy(Policy):
 
     name = "nan_for_test"
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         return np.full(self.batch, np.nan)
 
     def plan(self, touchdown, *args, **kwargs):  # bypasses the base class's LIP fallback
@@ -180,7 +180,7 @@ def test_a_failed_batch_is_not_stored_fails_the_run_and_is_retried(tmp_path, cap
     monkeypatch.setattr(FlakyPolicy, "FAIL", True)
     out = tmp_path / "out"
     args = ["benchmark", "--scenarios", "case1", "--methods", "lip,flaky_memory", "--seeds", "2"]
-    args += ["--set", "walker.steps=6", "--workers", "0", "--no-progress", "--out", str(out)]
+    args += ["--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(out)]
     assert main(args) == 1
     captured = capfd.readouterr()
     assert "1 FAILED" in captured.out
@@ -209,7 +209,7 @@ def test_a_nonfinite_placement_is_reported_per_seed_without_failing(tmp_path, mo
     out = tmp_path / "out"
     code = main(
         ["benchmark", "--scenarios", "case1", "--methods", "lip,nan_for_test", "--seeds", "2"]
-        + ["--set", "walker.steps=6", "--workers", "0", "--no-progress", "--out", str(out)]
+        + ["--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(out)]
     )
     assert code == 0
     t = table(out)
@@ -252,13 +252,13 @@ def test_a_configuration_error_exits_2_before_any_work(tmp_path, capfd, monkeypa
 def test_limits_are_overridable(tmp_path, capfd):
     out = tmp_path / "out"
     base = ["benchmark", "--scenarios", "case1", "--methods", "lip", "--seeds", "2", "--workers", "0"]
-    base += ["--no-progress", "--set", "walker.steps=8", "--out", str(out)]
-    assert main([*base, "--limit", "ticks=1000"]) == 2  # 8 steps × 500 ticks
-    one_error_line(capfd, "walker.steps=8", "--limit ticks")
+    base += ["--no-progress", "--set", "walker.steps=20", "--out", str(out)]
+    assert main([*base, "--limit", "ticks=1000"]) == 2  # 20 steps × 500 ticks
+    one_error_line(capfd, "walker.steps=20", "--limit ticks")
     assert main([*base, "--limit", "nosuch=1"]) == 2
     one_error_line(capfd, "unknown limit 'nosuch'")
     assert not out.exists()
-    assert main([*base, "--limit", "ticks=4000"]) == 0
+    assert main([*base, "--limit", "ticks=10000"]) == 0
 
 
 # -- one run per folder ------------------------------------------------------

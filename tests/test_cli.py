@@ -28,7 +28,7 @@ def test_simulate_json_has_the_documented_fields(capsys):
 
 def test_simulate_with_a_file_and_a_plot(tmp_path, capsys):
     scenario = tmp_path / "s.toml"
-    scenario.write_text("[walker]\nsteps = 8\n")
+    scenario.write_text("[walker]\nsteps = 20\n")
     plot = tmp_path / "v.png"
     assert main(["simulate", "--scenario", str(scenario), "--method", "lip", "--plot", str(plot)]) == 0
     assert plot.stat().st_size > 1000
@@ -107,9 +107,9 @@ def test_the_coefficient_fluctuation_example_shows_you_et_al_fluctuating(tmp_pat
 
 
 def test_policy_options_can_be_set_and_are_checked_by_the_policy(capsys):
-    argv = ["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=12"]
+    argv = ["simulate", "--scenario", "case2", "--method", "online", "--json", "--set", "walker.steps=20"]
     assert main([*argv, "--set", "policy.online.k_fp=4"]) == 0
-    assert json.loads(capsys.readouterr().out)["steps"] == 12
+    assert json.loads(capsys.readouterr().out)["steps"] == 20
     assert main([*argv, "--set", "policy.online.k_zz=4"]) == 2
     assert "k_zz" in capsys.readouterr().err
     assert main([*argv, "--set", "policy.online.k_fp=0"]) == 2

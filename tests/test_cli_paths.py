@@ -215,7 +215,7 @@ def test_plot_format_follows_the_ending(tmp_path, capsys):
         "--method",
         "lip",
         "--set",
-        "walker.steps=6",
+        "walker.steps=20",
         "--plot",
         str(plot),
     ]
@@ -265,7 +265,7 @@ def fake_reproduce(monkeypatch):
     """Table I and its figures replaced by instant fakes; returns a switch to break the figures."""
     state = {"figures": "ok"}
 
-    def fake_figures(table, out):
+    def fake_figures(table, out, fmt="png"):
         if state["figures"] == "full":
             raise OSError(28, "No space left on device")
         if state["figures"] == "interrupt":

@@ -14,10 +14,10 @@ the online policy (≈ 5e-3 m/s): the placement map β keeps its error.
 
 A footplace controller implements two hooks of :class:`footplace.control.Policy`
 on *folded* ``(n·d,)`` arrays (n walkers × d axes, already validated and
-mirrored): the planning hook (here ``_plan``) returns the placement, and the
-optional learning hook (here ``_observe``) takes in the record of a finished
+mirrored): the planning hook (here ``place``) returns the placement, and the
+optional learning hook (here ``learn``) takes in the record of a finished
 step. ``Options`` is a frozen dataclass of the controller's own settings;
-``_build`` checks them and sets up state, ``_reset`` forgets what was learned.
+``setup`` checks them and sets up state, ``forget`` forgets what was learned.
 """
 
 from __future__ import annotations
@@ -53,22 +53,22 @@ class OffsetLipPolicy(Policy):
     name = "offset_lip"
     Options = OffsetLipOptions
 
-    def _build(self) -> None:
+    def setup(self) -> None:
         self._offset = np.zeros(self.batch)  # o per folded entry [m/s], (n·d,)
 
-    def _reset(self) -> None:
+    def forget(self) -> None:
         self._offset[:] = 0.0
 
-    def _observe(self, record, valid) -> None:
+    def learn(self, record, valid) -> None:
         predicted = self._alpha0[:, 0] * record.com_rel_stance + self._alpha0[:, 1] * record.velocity_initial
         rate = self.options.rate if valid is None else np.where(valid, self.options.rate, 0.0)
         self._offset += rate * (record.velocity_final - predicted - self._offset)
 
-    def _plan(self, x0, v0, vd):
+    def place(self, x0, v0, vd):
         v_end = self.next_start(self._alpha0[:, 0] * x0 + self._alpha0[:, 1] * v0 + self._offset)
         return self._beta0[:, 0] * v_end + self._beta0[:, 1] * vd
 
-    def _alpha(self):
+    def current_alpha(self):
         """α0 with α3 = o: the offset shows where the online policy reports its α3."""
         alpha = self._alpha0.copy()
         alpha[:, 2] = self._offset

@@ -1,14 +1,20 @@
 """The ``footplace`` command line.
 
     footplace --version
-    footplace reproduce [--out DIR]
+    footplace reproduce [--out DIR] [--format png|svg|pdf]
     footplace simulate --scenario NAME_OR_FILE.toml --method NAME
                        [--set KEY=VALUE ...] [--seed N] [--json] [--plot FILE.png|.svg|.pdf]
+                       [--steps-csv FILE]
     footplace scenarios
     footplace controllers
     footplace calibrate
     footplace benchmark [--scenarios GLOB] [--methods NAME,...] [--seeds N] [--out DIR]
                         [--workers N | --scheduler ADDRESS] [--set KEY=VALUE ...] [--no-progress]
+                        [--format png|svg|pdf]
+
+``--method`` takes a built-in controller, one a package registers under the
+``footplace.policies`` entry-point group, or an import path
+``package.module:ClassName``.
 
 A user error (bad value, unknown name, malformed file, an output path that
 cannot be written) prints one line and exits with status 2, before any work
@@ -39,6 +45,9 @@ __all__ = ["main"]
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")
 """File endings ``simulate --plot`` accepts; the ending picks the format."""
+
+FIGURE_FORMATS = tuple(f[1:] for f in PLOT_FORMATS)
+"""``--format`` of ``reproduce`` and ``benchmark``."""
 
 
 # -- output paths: checked before any work, written all or nothing ---------
@@ -131,7 +140,9 @@ def _save_figure(fig, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=90, format=path.suffix.lower()[1:])
+        from footplace.plots.style import DPI
+
+        fig.savefig(tmp, dpi=DPI, format=path.suffix.lower()[1:])
         os.chmod(tmp, _default_mode(0o666))  # mkstemp made it private
         os.replace(tmp, path)
     except OSError as exc:
@@ -150,7 +161,7 @@ def _reproduce(args) -> int:
         start = time.perf_counter()
         table = run_table_one(trace=True)
         try:
-            staged = table.write(out.stage) + write_figures(table, out.stage)
+            staged = table.write(out.stage) + write_figures(table, out.stage, fmt=args.format)
         except OSError as exc:
             raise ConfigError(
                 "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
@@ -205,15 +216,43 @@ def _final_coefficients(coefficients) -> list[float]:
     return [float(c) for c in final]
 
 
+def _simulate_rendered(scenario, method, render, trace):
+    """Run ``scenario`` recording walker 0's frames, then write the MP4 and filmstrip ``render``."""
+    from footplace.experiments.runner import build_batch, run_batch
+    from footplace.sim.mujoco.render import FrameRecorder, write_render
+
+    if scenario.walker.backend != "mujoco":
+        raise ConfigError("--render", str(render[0]), "needs a MuJoCo scenario (walker.backend = 'mujoco')")
+    batch = build_batch([scenario], method)
+    recorder = FrameRecorder.attach(batch.backend)
+    log = run_batch(batch, trace=trace)
+    return log, write_render(batch.backend, recorder, *render)
+
+
 def _simulate(args) -> int:
     plot = _check_plot_path(args.plot) if args.plot else None  # before any work
+    if args.render:  # before any work: the path, the MP4 writer, an offscreen GL context
+        from footplace.sim.mujoco.render import check_render_target
+
+        render = check_render_target(args.render)
+    else:
+        render = None
     from footplace.experiments import evaluate, load_scenario, simulate
     from footplace.models import nominal_alpha, nominal_beta
 
+    steps_csv = _check_output_file("--steps-csv", args.steps_csv) if args.steps_csv else None
+    from footplace.experiments.metrics import check_run_length
+
     overrides = list(args.set or []) + ([f"seed={args.seed}"] if args.seed is not None else [])
     scenario = load_scenario(args.scenario).with_overrides(overrides)
-    log = simulate(scenario, args.method, trace=plot is not None)
-    metrics = evaluate(log).row(0)
+    check_run_length(scenario.walker.steps)  # before any work
+    if render is not None and scenario.walker.backend != "mujoco":
+        raise ConfigError("--render", args.render, "needs a MuJoCo scenario (walker.backend = 'mujoco')")
+    if render is None:
+        log = simulate(scenario, args.method, trace=plot is not None)
+    else:
+        log, render = _simulate_rendered(scenario, args.method, render, trace=plot is not None)
+    metrics = evaluate(log, step_width=[scenario.walker.step_width]).row(0)
     fall_step, fall_time, fall_reason = _fall(log, scenario)
     result = {
         "scenario": scenario.name,
@@ -232,16 +271,27 @@ def _simulate(args) -> int:
         "beta0": nominal_beta(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "steps": scenario.walker.steps,
     }
+    if scenario.walker.axes > 1:  # per axis, next to the fields above (their norm over the axes)
+        for key in ("sse_true_x", "sse_true_y", "sse_measured_x", "sse_measured_y", "step_width_error"):
+            result[key] = metrics[key]
+    if steps_csv is not None:
+        from footplace.experiments.export import write_steps_csv
+
+        write_steps_csv(log, steps_csv)
     if plot is not None:
         from footplace.plots import figure_run
 
         _save_figure(figure_run(log, args.method, f"{scenario.name}: {args.method}"), plot)
+    if render is not None:
+        result["render"] = [str(path) for path in render]
     if args.json:
         print(json.dumps(result))
     else:
         _print_result(result, scenario, log)
         if plot is not None:
             print(f"{'plot':>18}: {plot}")
+        if render is not None:
+            print(f"{'render':>18}: {render[0]} (filmstrip {render[1]})")
     return 0
 
 
@@ -250,7 +300,11 @@ def _print_result(result: dict, scenario, log) -> None:
     fell = result["fall_step"] is not None
 
     def metric(key, unit):
-        return "– (fell)" if fell or result[key] is None else f"{_number(result[key])} {unit}"
+        if fell:
+            return "– (fell)"
+        if result[key] is None:
+            return "– (not defined here)" if key != "placement_error" else "– (no oracle for this backend)"
+        return f"{_number(result[key])} {unit}"
 
     if fell:
         walked = (
@@ -275,6 +329,18 @@ def _print_result(result: dict, scenario, log) -> None:
         ("sse_true", metric("sse_true", "m/s") + "  (true steady-state |ẋ_f − ẋ_d|)"),
         ("sse_measured", metric("sse_measured", "m/s") + "  (as the robot's sensors report it)"),
         ("convergence_time", converged),
+        *(
+            [
+                ("sse_true_x, _y", f"{metric('sse_true_x', 'm/s')}, {metric('sse_true_y', 'm/s')}"),
+                (
+                    "sse_measured_x, _y",
+                    f"{metric('sse_measured_x', 'm/s')}, {metric('sse_measured_y', 'm/s')}",
+                ),
+                ("step_width_error", metric("step_width_error", "m")),
+            ]
+            if "sse_true_y" in result
+            else []
+        ),
         ("placement_error", metric("placement_error", "m")),
         ("alpha", f"{_vector(result['alpha'])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"),
         ("beta", f"{_vector(result['beta'])}  [s, s, m]; nominal {_vector(result['beta0'])}"),
@@ -283,9 +349,28 @@ def _print_result(result: dict, scenario, log) -> None:
         print(f"{key:>18}: {value}")
 
 
+def _check_output_file(flag: str, value: str) -> Path:
+    """An output file path whose folder exists and which is not a folder itself (checked before work)."""
+    path = Path(value)
+    if path.is_dir():
+        raise ConfigError(flag, value, "is a folder; give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(flag, value, f"its folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(flag, value, f"its folder {str(parent)!r} is not writable")
+    return path
+
+
 def _calibrate(args) -> int:
     from footplace.experiments import calibrate_lowpass
 
+    print(
+        "calibrate: bisecting the low-pass time constant τ, simulating Case 2 with the LIP policy at each "
+        "trial until its measured steady-state error matches Table I (a few seconds) …",
+        file=sys.stderr,
+        flush=True,
+    )
     c = calibrate_lowpass()
     print(
         f"low-pass time constant matching the LIP row of Case 2 ({c.target:.3g} m/s): "
@@ -293,6 +378,30 @@ def _calibrate(args) -> int:
         f"shipped tau = {c.shipped * 1e3:.2f} ms gives {c.shipped_error:.4g} m/s "
         f"({c.shipped_error / c.target - 1:+.1%})"
     )
+    return 0
+
+
+def _noise_study(args) -> int:
+    out = _OutputFolder("--out", args.out)  # before any work
+    try:
+        from footplace._validate import positive_int
+        from footplace.experiments.noise_study import run_noise_study
+
+        seeds = positive_int("--seeds", args.seeds)
+        print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, every controller × estimator, {seeds} seeds ...")
+        start = time.perf_counter()
+        study = run_noise_study(seeds=seeds)
+        try:
+            staged = study.write(out.stage)
+        except OSError as exc:
+            raise ConfigError(
+                "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
+            ) from None
+        files = out.commit(staged)
+    finally:
+        out.discard()
+    print(study.to_markdown())
+    print(f"wrote {', '.join(str(f) for f in files)} in {time.perf_counter() - start:.1f} s")
     return 0
 
 
@@ -312,11 +421,13 @@ def _summary(cls) -> str:
 
 
 def _controllers(args) -> int:
-    from footplace.control import POLICIES
+    from footplace.control.registry import POLICIES, available_policies
 
-    width = max(len(name) for name in POLICIES)
-    for name, cls in POLICIES.items():
-        print(f"{name:<{width}}  {_summary(cls)}  [{cls.__module__}]")
+    names = available_policies()  # built-ins, then plug-ins (entry points are not loaded)
+    width = max(len(name) for name in names)
+    for name, source in names.items():
+        summary = _summary(POLICIES[name]) if name in POLICIES else "(plug-in)"
+        print(f"{name:<{width}}  {summary}  [{source}]")
     return 0
 
 
@@ -336,6 +447,7 @@ def _benchmark(args) -> int:
             connect_timeout=args.connect_timeout,
             progress=not args.no_progress,
             limits=args.limit or [],
+            fmt=args.format,
         )
     except KeyboardInterrupt:
         print(f"footplace: interrupted; rerun the same command to resume ({args.out}/parts)", file=sys.stderr)
@@ -377,6 +489,9 @@ def _parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="output directory (default: results); written all or nothing, its parent must exist",
     )
+    p.add_argument(
+        "--format", choices=FIGURE_FORMATS, default="png", help="figure file format (default: png)"
+    )
     p.set_defaults(run=_reproduce)
 
     p = sub.add_parser("simulate", help="run one scenario with one method")
@@ -384,7 +499,10 @@ def _parser() -> argparse.ArgumentParser:
         "--scenario", required=True, help="shipped scenario name (see `footplace scenarios`) or a .toml file"
     )
     p.add_argument(
-        "--method", required=True, help="controller name (see `footplace controllers`), e.g. lip or online"
+        "--method",
+        required=True,
+        help="controller: a name (see `footplace controllers`), e.g. lip or online, "
+        "or an import path package.module:ClassName",
     )
     p.add_argument(
         "--set",
@@ -399,9 +517,30 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plot",
         metavar="FILE",
-        help=f"write a velocity plot; the ending ({', '.join(PLOT_FORMATS)}) picks the format",
+        help=f"write a velocity plot (a top view too on two axes); the ending ({', '.join(PLOT_FORMATS)}) "
+        "picks the format",
+    )
+    p.add_argument(
+        "--render",
+        metavar="FILE.mp4",
+        help="MuJoCo scenarios: write a video of the walk (offscreen, MUJOCO_GL=egl by default) "
+        "and a filmstrip FILE_filmstrip.png of key frames",
+    )
+    p.add_argument(
+        "--steps-csv",
+        metavar="FILE",
+        help="write every step (true and measured start/end velocity, target, placement, status) as CSV",
     )
     p.set_defaults(run=_simulate)
+
+    p = sub.add_parser(
+        "noise-study", help="Case 2 at realistic noise: every controller at every state estimator"
+    )
+    p.add_argument("--seeds", type=int, default=100, metavar="N", help="seeds per cell (default 100)")
+    p.add_argument(
+        "--out", default="noise-results", metavar="DIR", help="output folder (default noise-results)"
+    )
+    p.set_defaults(run=_noise_study)
 
     p = sub.add_parser("calibrate", help="re-derive the sensor filter's time constant (Table I, Case 2, LIP)")
     p.set_defaults(run=_calibrate)
@@ -427,7 +566,8 @@ def _parser() -> argparse.ArgumentParser:
         "--methods",
         action="append",
         metavar="NAME",
-        help="controllers, repeatable or comma-separated (default: every registered controller)",
+        help="controllers (names or package.module:Class), repeatable or comma-separated "
+        "(default: every built-in controller)",
     )
     p.add_argument(
         "--seeds", type=float, default=100, help="seeds per scenario and controller (default: 100)"
@@ -455,6 +595,7 @@ def _parser() -> argparse.ArgumentParser:
         help="how long to wait for the scheduler (default: 5)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--format", choices=FIGURE_FORMATS, default="png", help="plot file format (default: png)")
     p.add_argument(
         "--limit",
         action="append",

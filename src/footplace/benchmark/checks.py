@@ -225,9 +225,15 @@ def check_points(points: Iterable, methods: Iterable[str], limits: Limits) -> No
             walker, sensor chain or controller raises when built.
         FootplaceError: another error a build raises on purpose.
     """
+    from footplace.experiments.metrics import check_run_length
+
     methods = list(methods)
     for point in points:
         _check_cost(point, limits)
+        try:
+            check_run_length(point.scenario.walker.steps)
+        except ConfigError as exc:
+            raise ConfigError(exc.field, exc.value, f"{exc.reason} (scenario {point.name!r})") from None
         for method in methods:
             _check_options(point, method, limits)
             _build(point, method)

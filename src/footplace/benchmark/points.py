@@ -238,6 +238,11 @@ def load_points_file(path) -> list[ScenarioPoint]:
     return [ScenarioPoint(Scenario.from_dict(data, source=str(path)))]
 
 
+DEFAULT_EXCLUDED = ("mujoco/",)
+"""Shipped scenarios the default selection leaves out (name them with ``--scenarios``):
+the MuJoCo biped's, which cost ~100x a LIP walk per step."""
+
+
 def _split(patterns: Iterable[str] | str | None) -> list[str]:
     if patterns is None:
         return ["*"]
@@ -257,7 +262,8 @@ def select_points(patterns=None, overrides: Iterable[str] = ()) -> tuple[Scenari
     Args:
         patterns: globs, each possibly comma-separated; a glob ending in
             ``.toml`` matches files, any other the shipped scenario names
-            (``None``: every shipped scenario).
+            (``None``: every shipped scenario but the MuJoCo ones,
+            :data:`DEFAULT_EXCLUDED`).
         overrides: ``KEY=VALUE`` assignments applied to every point (``--set``).
 
     Returns:
@@ -271,6 +277,8 @@ def select_points(patterns=None, overrides: Iterable[str] = ()) -> tuple[Scenari
     overrides = list(overrides)
     shipped = list_scenarios()
     chosen: dict[str, ScenarioPoint] = {}
+    if patterns is None:
+        shipped = [n for n in shipped if not n.startswith(DEFAULT_EXCLUDED)]
     for pattern in _split(patterns):
         if pattern.lower().endswith(".toml"):
             files = sorted(glob.glob(pattern, recursive=True))

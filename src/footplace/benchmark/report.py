@@ -149,6 +149,12 @@ def _order(scores):
     )
 
 
+UNRANKED = {"hlip": "lip"}
+"""Controllers shown but not ranked, and the one they equal: H-LIP without double
+support is algebraically the LIP policy (same placements to rounding), so
+ranking both would count one law twice."""
+
+
 def _section(title, scores, extra=None):
     extra = extra or {}
     extra_head = "".join(f" {h} |" for h in extra)
@@ -159,10 +165,14 @@ def _section(title, scores, extra=None):
         "| convergence median [s] | fall rate | non-finite / error |" + extra_head,
         "|---:|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(extra),
     ]
-    for rank, controller in enumerate(_order(scores), start=1):
+    rank = 0
+    for controller in _order(scores):
         s = scores[controller]
+        twin = UNRANKED.get(controller)
+        if twin is None:
+            rank += 1
         cells = [
-            str(rank),
+            str(rank) if twin is None else f"(= `{twin}`)",
             f"`{controller}`",
             _fmt(s["sse_true_median"]),
             _fmt(s["sse_true_p90"]),

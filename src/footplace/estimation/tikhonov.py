@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import non_negative, positive_int
+from footplace._validate import non_negative_number, positive_int
 
 __all__ = ["step_weights", "tikhonov_solve"]
 
@@ -24,7 +24,7 @@ _RIDGE = 1e-13  # relative ridge keeping a singular (Q = 0, rank-deficient) syst
 def step_weights(k, gain=0.1):
     """Row weights diag(P) = G_P · [1, 2, ..., k], eq. (17); newest row last [–]."""
     k = positive_int("k", k)
-    gain = float(non_negative("gain", gain))
+    gain = non_negative_number("gain", gain)
     return gain * np.arange(1, k + 1, dtype=float)
 
 

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footplace.errors import ConfigError
 from footplace.sim import StepLog
+from footplace.sim.episode import require_pandas
 
-__all__ = ["Metrics", "evaluate", "settle_time"]
+__all__ = ["MIN_TAIL", "Metrics", "check_run_length", "evaluate", "settle_time"]
 
 STEADY_STEPS = 10
 """Steps at the end of a run over which the steady-state error is averaged."""
@@ -33,7 +35,8 @@ class Metrics:
         sse_true: mean |ẋ_f − ẋ_d| of the TRUE velocity over the last 10 steps [m/s].
         sse_measured: the same on the MEASURED velocity [m/s].
         convergence_time: first step end after which the true error stays
-            within ±1 cm/s to the end of the run [s]; NaN if never.
+            within ±1 cm/s to the end of the run, for at least the last
+            :data:`MIN_TAIL` (10) steps [s]; NaN ("never") otherwise.
         placement_error: mean |p_realized − p_ideal| over the last 10 steps,
             p_ideal from the true state and true model (eq. (9)) [m].
         rms_velocity_error: RMS of the true ẋ_f − ẋ_d over the whole run [m/s].
@@ -64,6 +67,17 @@ class Metrics:
     sse_measured_y: np.ndarray
     step_width_error: np.ndarray
 
+    def to_pandas(self):
+        """One row per walker (``walker`` 0 .. n−1), one column per metric; NaN where undefined.
+
+        Raises:
+            FootplaceError: pandas is not installed (``pip install 'footplace[benchmark]'``).
+        """
+        pd = require_pandas("Metrics.to_pandas")
+        columns = {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+        n = columns["fell"].shape[0]
+        return pd.DataFrame({"walker": np.arange(n), **columns})
+
     def row(self, i: int) -> dict:
         """Walker ``i`` as a JSON-ready dict (NaN → None)."""
         out = {}
@@ -73,23 +87,47 @@ class Metrics:
         return out
 
 
-def settle_time(error, time_end, start=0, stop=None, tolerance=TOLERANCE):
+MIN_TAIL = STEADY_STEPS
+"""Steps a walker must stay inside the band, to the end of the run, to count as converged."""
+
+
+def settle_time(error, time_end, start=0, stop=None, tolerance=TOLERANCE, min_tail=1):
     """First ``time_end[i]``, start ≤ i < stop, after which |error| ≤ tol up to stop.
+
+    The band must be held for at least ``min_tail`` steps (i ≤ stop − min_tail):
+    a run that enters the band only in its last few steps has not settled.
 
     Args:
         error: ``(steps, n)`` errors [m/s].
         time_end: ``(steps,)`` step end times [s].
+        min_tail: fewest steps the band must be held to the end of the slice.
 
     Returns:
-        ``(n,)`` times [s], NaN where the band is not held at the last step.
+        ``(n,)`` times [s], NaN where the band is not held for ``min_tail`` steps.
     """
     stop = error.shape[0] if stop is None else stop
     inside = np.abs(error[start:stop]) <= tolerance  # (m, n)
     # held[i]: inside at every step from i to the end of the slice
     held = np.flip(np.logical_and.accumulate(np.flip(inside, axis=0), axis=0), axis=0)
     first = np.argmax(held, axis=0)
-    found = held.any(axis=0)
+    found = held.any(axis=0) & (inside.shape[0] - first >= min_tail)
     return np.where(found, time_end[start:stop][first], np.nan)
+
+
+def check_run_length(steps: int, steady_steps: int = STEADY_STEPS) -> None:
+    """Refuse a run too short for the steady-state metrics.
+
+    Raises:
+        ConfigError: ``walker.steps`` below twice the SSE window (the window
+            must follow at least as many steps of transient).
+    """
+    if steps < 2 * steady_steps:
+        raise ConfigError(
+            "walker.steps",
+            steps,
+            f"must be >= {2 * steady_steps}: the steady-state error averages the last {steady_steps} steps,"
+            " which must follow as many steps of transient",
+        )
 
 
 def _norm(error):
@@ -107,7 +145,12 @@ def evaluate(
         events: optional ``(n, k)`` event times [s] (pushes; inf pads);
             command changes are found from the target schedule itself.
         step_width: commanded step width per walker ``(n,)`` [m] (3D runs).
+
+    Raises:
+        ConfigError: the run is shorter than twice ``steady_steps``
+            (:func:`check_run_length`).
     """
+    check_run_length(log.velocity_final.shape[0], steady_steps)
     err_true = log.velocity_final - log.target_velocity  # (steps, n, d)
     err_meas = log.measured_velocity_final - log.target_velocity
     tail = slice(-steady_steps, None)
@@ -125,7 +168,10 @@ def evaluate(
             np.mean(_norm(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
         )
     norm_true = _norm(err_true)  # (steps, n)
-    convergence = settle_time(norm_true, log.time_end, tolerance=tolerance) * nan_if_fell
+    convergence = (
+        settle_time(norm_true, log.time_end, tolerance=tolerance, min_tail=min(MIN_TAIL, steady_steps))
+        * nan_if_fell
+    )
     rms = np.sqrt(np.mean(np.sum(err_true**2, axis=-1), axis=0)) * nan_if_fell
     recovery = _recovery(log, norm_true, events, tolerance) * nan_if_fell
     lateral = np.full(n, np.nan)

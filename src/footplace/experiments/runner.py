@@ -16,6 +16,8 @@ import numpy as np
 
 from footplace.control import Policy, RobotKnowledge, make_policy
 from footplace.errors import ConfigError
+from footplace.experiments.backends import build_backend
+from footplace.experiments.resources import check_batch
 from footplace.experiments.scenario import Scenario, per_axis
 from footplace.models import gait_rms, lateral_gait_rms, lateral_target_velocity, time_constant
 from footplace.sensing import SensorChain, noise_std_for_snr
@@ -89,8 +91,10 @@ def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
     The model COM height, the step time and the design values of the robot's
     own estimator filter: its time constant is ``model.filter_time_constant``
     where a scenario sets it (a wrong belief), else the sensor's own
-    ``sensor.lowpass_time_constant`` (a robot knows its own filter). Every
-    policy of a batch gets this same object.
+    ``sensor.lowpass_time_constant`` (a robot knows its own filter). It
+    describes the lag in the estimate the controllers get: with a
+    ``robot.state_estimator`` that undoes the filter (``lag_compensated``,
+    ``kalman``) it is 0. Every policy of a batch gets this same object.
     """
     scenarios = list(scenarios)
     step_time = _shared(scenarios, lambda s: s.walker.step_time, "walker.step_time")
@@ -104,14 +108,17 @@ def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
         com_height=col(lambda s: s.model.com_height),
         step_time=step_time,
         filter_time_constant=col(
-            lambda s: (
-                s.sensor.lowpass_time_constant
-                if s.model.filter_time_constant is None
-                else s.model.filter_time_constant
-            )
+            lambda s: 0.0 if s.robot.state_estimator != "lowpass" else believed_filter(s)
         ),
         filter_sample_time=sample_time,
     )
+
+
+def believed_filter(scenario: Scenario) -> float:
+    """The robot's belief of its own filter's τ [s]: ``model.filter_time_constant``, else the true one."""
+    if scenario.model.filter_time_constant is None:
+        return scenario.sensor.lowpass_time_constant
+    return scenario.model.filter_time_constant
 
 
 def _targets(scenarios, steps, step_time, axes, model_t_c):
@@ -130,7 +137,9 @@ def _targets(scenarios, steps, step_time, axes, model_t_c):
     return targets
 
 
-def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, policy_options=None) -> Batch:
+def build_batch(
+    scenarios: Sequence[Scenario], method: str, *, seeds=None, policy_options=None, limits=None
+) -> Batch:
     """Assemble backend, sensor chain, policy and disturbances for ``scenarios``.
 
     Args:
@@ -139,23 +148,25 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
         seeds: per-walker seeds (default: each scenario's ``seed``).
         policy_options: keyword options for the policy (default: the
             scenarios' ``[policy.METHOD]`` table, which must agree).
+        limits: resource bounds checked before anything is built
+            (:class:`~footplace._validate.ResourceLimits`, default
+            ``DEFAULT_LIMITS``; see :func:`~footplace.experiments.resources.check_batch`).
     """
     scenarios = list(scenarios)
+    check_batch(scenarios, limits)
     n = len(scenarios)
     if n == 0:
         raise ConfigError("scenarios", [], "need at least one")
     seeds = np.array([s.seed for s in scenarios] if seeds is None else seeds, dtype=np.int64)
     if seeds.shape != (n,):
         raise ConfigError("seeds", seeds.tolist(), f"need one per walker ({n})")
-    backend_name = _shared(scenarios, lambda s: s.walker.backend, "walker.backend")
+    _shared(scenarios, lambda s: s.walker.backend, "walker.backend")  # one backend per batch
     axes = _shared(scenarios, lambda s: s.walker.axes, "walker.axes")
     step_time = _shared(scenarios, lambda s: s.walker.step_time, "walker.step_time")
     dt = _shared(scenarios, lambda s: s.walker.dt, "walker.dt")
     steps = _shared(scenarios, lambda s: s.walker.steps, "walker.steps")
     sample_time = _shared(scenarios, lambda s: s.sensor.sample_time or dt, "sensor.sample_time")
     yaw_rate = _shared(scenarios, lambda s: s.walker.yaw_rate, "walker.yaw_rate")
-    if backend_name != "lip":
-        raise ConfigError("walker.backend", backend_name, "is not available in this build yet (use 'lip')")
 
     def col(getter):
         return np.array([getter(s) for s in scenarios], dtype=float)
@@ -182,20 +193,15 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
         transport_delay=col(lambda s: s.sensor.transport_delay),
         com_position_bias=vec(lambda s: s.sensor.com_position_bias).T,  # (d, n)
         sample_time=sample_time,
+        estimator=_shared(scenarios, lambda s: s.robot.state_estimator, "robot.state_estimator"),
+        estimator_time_constant=col(believed_filter),
+        model_time_constant=time_constant(col(lambda s: s.model.com_height)),
+        acceleration_std=_shared(
+            scenarios, lambda s: s.robot.kalman_acceleration_std, "robot.kalman_acceleration_std"
+        ),
     )
     pushes, push_times, lost = _disturbances(scenarios, seeds, steps, step_time, dt, axes)
-    backend = LipWalker(
-        true_height,
-        step_time,
-        dt,
-        n=n,
-        axes=axes,
-        reach=_shared(scenarios, lambda s: s.walker.reach, "walker.reach"),
-        initial_com_rel_stance=vec(lambda s: s.walker.initial_com_rel_stance),
-        initial_velocity=vec(lambda s: s.walker.initial_velocity),
-        initial_stance_side=np.array([s.walker.initial_stance_side for s in scenarios], dtype=np.int8),
-        pushes=pushes,
-    )
+    backend, push_times = build_backend(scenarios, seeds, pushes=pushes, push_times=push_times)
     if policy_options is None:
         options = [s.policy_options(method) for s in scenarios]
         if any(o != options[0] for o in options):
@@ -210,7 +216,7 @@ def build_batch(scenarios: Sequence[Scenario], method: str, *, seeds=None, polic
                 "is set by the scenario ([walker], [model], [sensor]), not as a policy option",
             )
     robot = robot_knowledge(scenarios)
-    policy = make_policy(method, robot=robot, n=n, axes=axes, **dict(policy_options))
+    policy = make_policy(method, robot=robot, n=n, axes=axes, limits=limits, **dict(policy_options))
     targets = _targets(scenarios, steps, step_time, axes, time_constant(col(lambda s: s.model.com_height)))
     return Batch(
         backend,

@@ -34,13 +34,16 @@ from typing import Any
 
 import numpy as np
 
-from footplace._validate import finite, non_negative, positive, positive_int, whole_ratio
+from footplace._validate import check_step_exponent, finite, non_negative, positive, positive_int, whole_ratio
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
+from footplace.models import GRAVITY
+from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
     "CommandSpec",
     "DisturbanceSpec",
     "ModelSpec",
+    "RobotSpec",
     "Scenario",
     "SensorSpec",
     "WalkerSpec",
@@ -77,6 +80,9 @@ def per_axis(value, axes) -> tuple:
     return (float(value),) + (0.0,) * (axes - 1)
 
 
+MIN_SNR_DB = -100.0
+"""Lowest accepted ``sensor.snr_db`` [dB]: noise of 10^5 times the signal's RMS."""
+
 BACKENDS = ("lip", "mujoco")
 """Simulation backends a scenario can name in ``walker.backend``."""
 
@@ -108,6 +114,13 @@ class WalkerSpec:
             step from fresher measurements [s] (0: plan once, at touchdown,
             as the paper does); see :mod:`footplace.sim.episode`.
         replan_lead: stop re-planning this long before touchdown [s].
+        placement_record: the placement recorded as the step's p̃ for the
+            policy (mujoco): ``"commanded"`` (what the swing leg was sent to,
+            after the reach clamp) or ``"realized"`` (new stance foot − true
+            COM); see :mod:`footplace.sim.mujoco.backend`. The LIP walker
+            lands exactly where commanded: ``"commanded"`` only.
+        initial_velocity_jitter: standard deviation of a per-seed Gaussian
+            added to ``initial_velocity`` on every axis [m/s] (0: none).
     """
 
     backend: str = "lip"
@@ -125,8 +138,16 @@ class WalkerSpec:
     initial_stance_side: int = 1
     replan_period: float = 0.0
     replan_lead: float = 0.0
+    placement_record: str = "commanded"
+    initial_velocity_jitter: float = 0.0
 
     def __post_init__(self):
+        if self.placement_record not in ("commanded", "realized"):
+            raise ConfigError(
+                "walker.placement_record", self.placement_record, "must be 'commanded' or 'realized'"
+            )
+        jitter = _num("walker.initial_velocity_jitter", self.initial_velocity_jitter)
+        non_negative("walker.initial_velocity_jitter", jitter)
         if self.backend not in BACKENDS:
             raise UnknownNameError("walker.backend", self.backend, BACKENDS)
         if isinstance(self.axes, bool) or self.axes not in (1, 2):
@@ -181,6 +202,34 @@ class ModelSpec:
 
 
 @dataclass(frozen=True)
+class RobotSpec:
+    """The robot's own state estimator: a property of the robot, the same for every controller.
+
+    Attributes:
+        state_estimator: ``"lowpass"`` (the sensor chain's first-order
+            filter alone, as in the paper), ``"lag_compensated"`` (the robot
+            undoes its filter's lag with its LIP model) or ``"kalman"`` (a
+            steady-state Kalman filter on the LIP that models the filter);
+            see :mod:`footplace.sensing.estimators`.
+        kalman_acceleration_std: σ_a of the Kalman filter's process noise
+            [m/s²]: how much unmodelled acceleration it expects (default 0.1:
+            measured on Cases 2-4 and the push sweep at 40 dB, 10 seeds, a
+            compromise between trusting the model — 0.03 is best with an exact
+            model, Case 2 — and following a wrong one — Case 4 wants ≥ 0.1).
+    """
+
+    state_estimator: str = "lowpass"
+    kalman_acceleration_std: float = 0.1
+
+    def __post_init__(self):
+        estimators = ("lowpass", "lag_compensated", "kalman")
+        if self.state_estimator not in estimators:
+            raise UnknownNameError("robot.state_estimator", self.state_estimator, estimators)
+        field = "robot.kalman_acceleration_std"
+        positive(field, _num(field, self.kalman_acceleration_std))
+
+
+@dataclass(frozen=True)
 class SensorSpec:
     """The sensor chain: noise → low-pass → transport delay → COM bias.
 
@@ -205,6 +254,12 @@ class SensorSpec:
         snr = _num("sensor.snr_db", self.snr_db)
         if math.isnan(snr):
             raise ConfigError("sensor.snr_db", self.snr_db, "must be a number (inf for no noise)")
+        if snr < MIN_SNR_DB:
+            raise ConfigError(
+                "sensor.snr_db",
+                self.snr_db,
+                f"must be >= {MIN_SNR_DB:g} dB (noise 10^5 times the gait's RMS; inf for no noise)",
+            )
         for name in ("lowpass_time_constant", "transport_delay", "sample_time"):
             non_negative(f"sensor.{name}", _num(f"sensor.{name}", getattr(self, name)))
         object.__setattr__(
@@ -289,7 +344,10 @@ class DisturbanceSpec:
         if isinstance(self.push_count, bool) or not isinstance(self.push_count, int) or self.push_count < 0:
             raise ConfigError("disturbance.push_count", self.push_count, "must be an integer >= 0")
         non_negative("disturbance.push_velocity", _num("disturbance.push_velocity", self.push_velocity))
-        window = tuple(float(w) for w in finite("disturbance.push_window", list(self.push_window)))
+        if not isinstance(self.push_window, (list, tuple)):
+            raise ConfigError("disturbance.push_window", self.push_window, "must be a list [start, end]")
+        window = finite("disturbance.push_window", list(self.push_window)).reshape(-1)
+        window = tuple(float(w) for w in window)
         if len(window) != 2 or not window[0] < window[1] or window[0] < 0:
             raise ConfigError(
                 "disturbance.push_window", list(self.push_window), "must be [start, end], 0 <= start < end"
@@ -304,9 +362,13 @@ class DisturbanceSpec:
 _SECTIONS = {
     "walker": WalkerSpec,
     "model": ModelSpec,
+    "robot": RobotSpec,
     "sensor": SensorSpec,
     "command": CommandSpec,
     "disturbance": DisturbanceSpec,
+    "biped": BipedSpec,  # mujoco only, like gait and push
+    "gait": GaitSpec,
+    "push": PushSpec,
 }
 
 
@@ -319,6 +381,15 @@ class Scenario:
         description: one line for tables.
         seed: base seed of every random stream of the walker.
         policy: per-method keyword options, ``{"online": {"k_fp": 6}}``.
+        biped, gait, push: the MuJoCo biped's body (:class:`~footplace.sim.mujoco.BipedSpec`),
+            walking controller (:class:`~footplace.sim.mujoco.GaitSpec`) and force
+            pushes (:class:`~footplace.sim.mujoco.PushSpec`); only with
+            ``walker.backend = "mujoco"`` (then body and gait default to the
+            biped's). ``walker.com_height``/``step_time``/``dt`` and
+            ``gait.com_height``/``step_time``/``biped.timestep`` are one value
+            each: a file (or :meth:`from_dict` mapping) gives either, and its
+            ``model.com_height`` defaults to it (a :class:`ModelSpec` built in
+            code keeps its own 1.2 m default: pass the height).
     """
 
     name: str = "scenario"
@@ -326,10 +397,14 @@ class Scenario:
     seed: int = 0
     walker: WalkerSpec = field(default_factory=WalkerSpec)
     model: ModelSpec = field(default_factory=ModelSpec)
+    robot: RobotSpec = field(default_factory=RobotSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
     command: CommandSpec = field(default_factory=CommandSpec)
     disturbance: DisturbanceSpec = field(default_factory=DisturbanceSpec)
     policy: dict = field(default_factory=dict)
+    biped: BipedSpec | None = None
+    gait: GaitSpec | None = None
+    push: PushSpec | None = None
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
@@ -339,6 +414,7 @@ class Scenario:
                 raise ConfigError(name, getattr(self, name), "must be a string")
         if not isinstance(self.policy, dict) or not all(isinstance(v, dict) for v in self.policy.values()):
             raise ConfigError("policy", self.policy, "must be a table of per-method tables")
+        _check_mujoco(self)
         axes = self.walker.axes
         if axes == 1 and isinstance(self.sensor.com_position_bias, tuple):
             raise ConfigError(
@@ -359,6 +435,22 @@ class Scenario:
             raise ConfigError(
                 "sensor.sample_time", self.sensor.sample_time, "must be a multiple of walker.dt"
             )
+        period = self.sensor.sample_time or self.walker.dt
+        if self.sensor.transport_delay and whole_ratio(self.sensor.transport_delay, period) is None:
+            raise ConfigError(
+                "sensor.transport_delay",
+                self.sensor.transport_delay,
+                f"must be a multiple of the sensor's sample time {period:g} s "
+                "(sensor.sample_time, else walker.dt)",
+            )
+        for section in ("walker", "model"):  # e^(T/T_c) growth per step within float range
+            check_step_exponent(
+                f"{section}.com_height",
+                getattr(self, section).com_height,
+                "walker.step_time",
+                self.walker.step_time,
+                GRAVITY,
+            )
 
     # -- construction -----------------------------------------------------
     @classmethod
@@ -366,6 +458,7 @@ class Scenario:
         """Build and validate from a parsed TOML mapping; unknown keys raise."""
         if not isinstance(data, dict):
             raise ScenarioError(f"{source}: a scenario must be a table")
+        data = _mujoco_shared_values(data)
         top = {}
         for key, value in data.items():
             if key in _SECTIONS:
@@ -400,6 +493,9 @@ class Scenario:
         """A TOML-ready mapping (round-trips through :meth:`from_dict`; unset fields omitted)."""
         data = dataclasses.asdict(self)
         for section in _SECTIONS:
+            if data[section] is None:  # a mujoco-only section of another backend
+                del data[section]
+                continue
             data[section] = {k: v for k, v in data[section].items() if v is not None}
         return data
 
@@ -415,6 +511,8 @@ class Scenario:
                 data["policy"].setdefault(parts[1], {})[parts[2]] = value
                 continue
             target = data
+            if len(parts) == 2 and parts[0] in _SECTIONS:  # an absent (mujoco-only) section
+                data.setdefault(parts[0], {})
             for part in parts[:-1]:
                 if part not in target or not isinstance(target[part], dict):
                     raise UnknownNameError("key", key, _all_keys(self))
@@ -429,10 +527,97 @@ class Scenario:
         return dict(self.policy.get(method, {}))
 
 
+_MUJOCO_SHARED = (
+    ("walker", "com_height", "gait", "com_height"),
+    ("walker", "step_time", "gait", "step_time"),
+    ("walker", "dt", "biped", "timestep"),
+)
+"""Values a mujoco scenario states once: (section, key, section, key) pairs that must agree."""
+
+
+def _mujoco_shared_values(data: dict) -> dict:
+    """A mujoco scenario's mapping with the values the walker and the biped share filled in.
+
+    ``walker.com_height`` is ``gait.com_height`` (the whole-body COM height
+    the stance leg holds), ``walker.step_time`` is ``gait.step_time`` and
+    ``walker.dt`` is ``biped.timestep``: whichever of a pair is given fills
+    the other, neither gives the biped's default. ``model.com_height``
+    defaults to the same COM height (the robot knows its gait). Other
+    backends' mappings are returned unchanged.
+    """
+    walker = data.get("walker")
+    if not isinstance(walker, dict) or walker.get("backend") != "mujoco":
+        return data
+    data = dict(data)
+    tables = {"walker": dict(walker)}
+    for name in ("gait", "biped", "model"):
+        value = data.get(name, {})
+        if not isinstance(value, dict):
+            return data  # from_dict names the bad table
+        tables[name] = dict(value)
+    defaults = {"gait": GaitSpec, "biped": BipedSpec}
+    for section, key, other, other_key in _MUJOCO_SHARED:
+        value = tables[section].get(key, tables[other].get(other_key, getattr(defaults[other], other_key)))
+        tables[section].setdefault(key, value)
+        tables[other].setdefault(other_key, value)
+    tables["model"].setdefault("com_height", tables["walker"]["com_height"])
+    data.update(tables)
+    return data
+
+
+def _check_mujoco(scenario: Scenario) -> None:
+    """The mujoco-only sections: present only with ``walker.backend = "mujoco"``, filled and consistent."""
+    walker = scenario.walker
+    if walker.backend != "mujoco":
+        for name in ("biped", "gait", "push"):
+            if getattr(scenario, name) is not None:
+                raise ConfigError(
+                    name, walker.backend, f"[{name}] needs walker.backend = 'mujoco', not {walker.backend!r}"
+                )
+        if walker.placement_record != "commanded":
+            raise ConfigError(
+                "walker.placement_record",
+                walker.placement_record,
+                "'realized' needs walker.backend = 'mujoco'",
+            )
+        return
+    for name, cls in (("biped", BipedSpec), ("gait", GaitSpec), ("push", PushSpec)):
+        value = getattr(scenario, name)
+        if value is not None and not isinstance(value, cls):
+            raise ConfigError(name, type(value).__name__, f"must be a {cls.__name__}")
+    if scenario.biped is None:
+        object.__setattr__(scenario, "biped", BipedSpec(timestep=walker.dt))
+    if scenario.gait is None:
+        gait = GaitSpec(com_height=walker.com_height, step_time=walker.step_time)
+        object.__setattr__(scenario, "gait", gait)
+    for section, key, other, other_key in _MUJOCO_SHARED:
+        mine, theirs = getattr(getattr(scenario, section), key), getattr(getattr(scenario, other), other_key)
+        if mine != theirs:
+            raise ConfigError(
+                f"{other}.{other_key}", theirs, f"must equal {section}.{key}={mine} (the biped's own value)"
+            )
+    scenario.gait.check_fits(scenario.biped)
+    if walker.initial_stance_side != 1:
+        raise ConfigError(
+            "walker.initial_stance_side", walker.initial_stance_side, "the biped starts on its left foot (1)"
+        )
+    if walker.yaw_rate != 0:
+        raise ConfigError("walker.yaw_rate", walker.yaw_rate, "the biped does not turn (mujoco: 0 only)")
+    if scenario.disturbance.push_count:
+        raise ConfigError(
+            "disturbance.push_count",
+            scenario.disturbance.push_count,
+            "velocity impulses are the LIP walker's; push the biped with a [push] section (force × duration)",
+        )
+    push = scenario.push
+    if push is not None and walker.axes == 1 and push.direction % 180 != 0:
+        raise ConfigError("push.direction", push.direction, "needs a 3D walker (walker.axes = 2)")
+
+
 def _all_keys(scenario: Scenario) -> list[str]:
     keys = ["name", "description", "seed"]
     for section in _SECTIONS:
-        keys += [f"{section}.{f.name}" for f in fields(getattr(scenario, section))]
+        keys += [f"{section}.{f.name}" for f in fields(_SECTIONS[section])]
     return keys + ["policy.METHOD.OPTION"]
 
 
@@ -491,12 +676,23 @@ def _walk(node, prefix):
 
 
 def load_scenario(name_or_path) -> Scenario:
-    """A shipped scenario by name (``case2``) or a scenario file by path."""
+    """A shipped scenario by name (``case2``, ``sweeps/lag_tau5ms``) or a scenario file by path.
+
+    Unambiguous: a shipped name always means the shipped scenario, even
+    where a local file or folder has that name; anything else is a path
+    (``case2.toml`` or ``./case2`` for a local file). A :class:`Path` is
+    always a path.
+
+    Raises:
+        UnknownNameError: neither a shipped name nor an existing file.
+        ScenarioError: the file cannot be read or parsed.
+    """
     text = str(name_or_path)
     path = Path(text)
-    if text.endswith(".toml") or path.exists():
-        return Scenario.from_toml(path)
-    if text not in list_scenarios():
+    shipped = not isinstance(name_or_path, Path) and not text.endswith(".toml") and text in list_scenarios()
+    if not shipped:
+        if text.endswith(".toml") or path.exists() or isinstance(name_or_path, Path):
+            return Scenario.from_toml(path)
         raise UnknownNameError("scenario", text, list_scenarios())
     resource = resources.files(_PACKAGE_SCENARIOS).joinpath(f"{text}.toml")
     with resources.as_file(resource) as file:

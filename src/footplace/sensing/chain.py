@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import finite, non_negative, positive, whole_ratio
+from footplace._validate import finite, non_negative, positive_number, whole_ratio
 from footplace.errors import ConfigError
 from footplace.sensing.stages import Bias, LowPass, Stage, TransportDelay, WhiteNoise
 
@@ -59,8 +59,8 @@ class SensorChain:
 
     def __init__(self, stages, dt, sample_time=None):
         self.stages = [s for s in stages if type(s) is not Stage]
-        self.dt = float(positive("walker.dt", dt))
-        sample_time = self.dt if sample_time is None else float(positive("sensor.sample_time", sample_time))
+        self.dt = positive_number("walker.dt", dt)
+        sample_time = self.dt if sample_time is None else positive_number("sensor.sample_time", sample_time)
         self.ticks_per_sample = whole_ratio(sample_time, self.dt)
         if self.ticks_per_sample is None:
             raise ConfigError("sensor.sample_time", sample_time, f"must be a whole multiple of dt={self.dt}")
@@ -80,8 +80,12 @@ class SensorChain:
         transport_delay=0.0,
         com_position_bias=0.0,
         sample_time=None,
+        estimator="lowpass",
+        model_time_constant=None,
+        acceleration_std=0.1,
+        estimator_time_constant=None,
     ):
-        """The chain noise → low-pass → transport delay → COM bias on a ``(2 d, n)`` signal.
+        """The chain noise → low-pass → transport delay → COM bias [→ estimator] on a ``(2 d, n)`` signal.
 
         Args:
             n: walkers.
@@ -95,7 +99,21 @@ class SensorChain:
             com_position_bias: constant offset of the COM position reading [m]:
                 scalar, ``(n,)`` (d = 1), ``(d,)`` or ``(d, n)``.
             sample_time: sensor period [s] (default ``dt``).
+            estimator: the robot's state estimator after the low-pass,
+                ``"lowpass"`` (none), ``"lag_compensated"`` or ``"kalman"``
+                (:mod:`footplace.sensing.estimators`; they use the low-pass τ
+                as the robot's design value and need ``model_time_constant``).
+            model_time_constant: the robot's model T_c [s], scalar or ``(n,)``.
+            acceleration_std: σ_a of the Kalman filter's process noise [m/s²].
+            estimator_time_constant: the filter τ the estimator believes [s]
+                (default: ``lowpass_time_constant``, the robot knows its filter).
         """
+        from footplace.sensing.estimators import ESTIMATORS, LagCompensation, LipKalman
+
+        if estimator not in ESTIMATORS:
+            raise ConfigError("robot.state_estimator", estimator, f"must be one of {', '.join(ESTIMATORS)}")
+        if estimator != "lowpass" and model_time_constant is None:
+            raise ConfigError("model_time_constant", None, f"is needed by the {estimator!r} estimator")
         ts = dt if sample_time is None else sample_time
         d = int(axes)
         noise_std = non_negative("sensor.noise_std", noise_std)
@@ -131,7 +149,23 @@ class SensorChain:
             offset = np.zeros((2 * d, n))
             offset[position_rows(d)] = bias
             stages.append(Bias(offset))
+        belief = tau if estimator_time_constant is None else estimator_time_constant
+        if estimator == "lag_compensated":
+            stages.append(LagCompensation(belief, ts, model_time_constant, axes=d))
+        elif estimator == "kalman":
+            noise = noise_std.reshape(2, d, n)
+            stages.append(LipKalman(belief, ts, model_time_constant, noise, acceleration_std, axes=d))
         return cls(stages, dt, ts)
+
+    def touchdown(self, stance_foot):
+        """Tell every stage that the support changed: the new stance foot ``(n, d)`` world [m].
+
+        Called by the episode loop after each touchdown and after reset; the
+        robot's estimators use the stance foot (leg kinematics), the other
+        stages ignore it.
+        """
+        for stage in self.stages:
+            stage.touchdown(stance_foot)
 
     def reset(self, signal):
         """Settle every stage at the true ``signal`` ``(channels, n)``."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footplace._validate import finite, non_negative, positive, positive_int
+from footplace._validate import finite, non_negative, positive_int, positive_number
 from footplace.errors import ConfigError
 from footplace.models import lowpass_gain
 
@@ -55,6 +55,9 @@ class Stage:
     def process(self, signal):
         """One sensor sample in, one out."""
         return signal
+
+    def touchdown(self, stance_foot):
+        """The support exchanged: the new stance foot ``(n, d)`` world [m] (most stages ignore it)."""
 
 
 class WhiteNoise(Stage):
@@ -176,7 +179,7 @@ class LowPass(Stage):
 
     def __init__(self, time_constant, sample_time):
         tau = non_negative("sensor.lowpass_time_constant", time_constant)
-        ts = float(positive("sensor.sample_time", sample_time))
+        ts = positive_number("sensor.sample_time", sample_time)
         self.gain = lowpass_gain(tau, ts)
         self._y = None
 
@@ -204,7 +207,7 @@ class TransportDelay(Stage):
 
     def __init__(self, delay, sample_time):
         delay = non_negative("sensor.transport_delay", delay)
-        ts = float(positive("sensor.sample_time", sample_time))
+        ts = positive_number("sensor.sample_time", sample_time)
         self.samples = np.rint(delay / ts).astype(np.int64)
         self._length = int(self.samples.max()) + 1
         self._ring = None

@@ -31,9 +31,16 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from footplace._validate import non_negative, positive_int
+from footplace._validate import (
+    ResourceLimits,
+    check_run_size,
+    finite,
+    finite_number,
+    non_negative_number,
+    positive_int,
+)
 from footplace.control import Policy, StepRecord, Touchdown
-from footplace.errors import ConfigError
+from footplace.errors import ConfigError, FootplaceError
 from footplace.models import propagate
 from footplace.sensing.chain import position_rows, velocity_rows
 from footplace.sim.backend import Backend, Status
@@ -79,6 +86,10 @@ class StepLog:
         placement_ideal: an oracle placement (see
             :func:`footplace.experiments.ideal_placement`), or None.
         trace: optional :class:`TickTrace`.
+        placement_clamped: the placement planned during step n was longer than
+            the robot's reach (``RobotKnowledge.max_placement``) and scaled
+            back to it, ``(steps, n)`` (any re-plan of the step counts); None
+            for a policy that does not report it.
     """
 
     time_end: NDArray[np.float64]
@@ -100,6 +111,7 @@ class StepLog:
     record_lost: NDArray[np.bool_]
     placement_ideal: NDArray[np.float64] | None = None
     trace: TickTrace | None = None
+    placement_clamped: NDArray[np.bool_] | None = None
 
     @property
     def axes(self) -> int:
@@ -140,6 +152,53 @@ class StepLog:
             )
         return StepLog(**values)
 
+    def to_pandas(self):
+        """The log as a long (tidy) pandas DataFrame: one row per step × walker × axis.
+
+        Columns: ``step`` (0-based), ``walker``, ``axis`` (``"x"`` sagittal,
+        ``"y"`` lateral), ``time`` (end of the step [s]), every per-axis field
+        (``velocity_final``, ``measured_velocity_final``, ``target_velocity``,
+        ``placement``, …, ``placement_ideal`` when set), ``alpha_1`` ..
+        ``alpha_3`` and ``beta_1`` .. ``beta_3`` of that axis, the per-walker
+        ``stance_side``, ``status``, ``record_lost`` and ``fallen`` (repeated on
+        both axes) and the step's ``heading`` [rad]. The tick trace is left out.
+
+        Raises:
+            FootplaceError: pandas is not installed (``pip install 'footplace[benchmark]'``).
+        """
+        pd = require_pandas("StepLog.to_pandas")
+        flat = self.velocity_final.ndim == 2  # a one-axis view (``log.axis(a)``): (steps, n)
+        steps, n = self.velocity_final.shape[:2]
+        d = 1 if flat else self.velocity_final.shape[2]
+
+        def per_axis(values):  # (steps, n[, d]) → (steps·n·d,)
+            values = np.asarray(values)
+            return (values[..., None] if flat else values).reshape(-1)
+
+        def per_walker(values):  # (steps, n) → (steps·n·d,)
+            return np.repeat(np.asarray(values).reshape(-1), d)
+
+        index = np.indices((steps, n, d)).reshape(3, -1)  # (3, steps·n·d)
+        columns = {
+            "step": index[0],
+            "walker": index[1],
+            "axis": np.array(["x", "y"][:d] if not flat else ["x"])[index[2]],
+            "time": self.time_end[index[0]],
+        }
+        for name in ("target_velocity", *_STEP_FIELDS, "placement_ideal"):
+            if getattr(self, name) is not None:
+                columns[name] = per_axis(getattr(self, name))
+        for name in ("alpha", "beta"):
+            values = getattr(self, name)  # (steps, n[, d], 3)
+            for j in range(3):
+                columns[f"{name}_{j + 1}"] = per_axis(values[..., j])
+        columns["stance_side"] = per_walker(self.stance_side)
+        columns["status"] = per_walker(self.status)
+        columns["record_lost"] = per_walker(self.record_lost)
+        columns["fallen"] = per_walker(np.broadcast_to(self.status != Status.WALKING, (steps, n)))
+        columns["heading"] = self.heading[index[0]]
+        return pd.DataFrame(columns)
+
     def with_ideal(self, placement_ideal) -> StepLog:
         """A copy with :attr:`placement_ideal` set."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -160,6 +219,18 @@ _STEP_FIELDS = (
 )
 
 
+def require_pandas(what: str):
+    """The pandas module, or a :class:`~footplace.errors.FootplaceError` naming the extra that installs it."""
+    try:
+        import pandas
+    except ImportError:
+        raise FootplaceError(
+            f"{what} needs pandas, which is not installed: pip install 'footplace[benchmark]' "
+            "(or pip install pandas)"
+        ) from None
+    return pandas
+
+
 def _rotation(heading):
     """R(ψ) ``(2, 2)``: step-frame vectors to world (world = R · step)."""
     c, s = np.cos(heading), np.sin(heading)
@@ -178,6 +249,7 @@ def run_episode(
     replan_period: float = 0.0,
     replan_lead: float = 0.0,
     trace: bool = False,
+    limits: ResourceLimits | None = None,
 ) -> StepLog:
     """Walk ``steps`` steps of ``backend`` under ``policy``, sensing through ``sensor``.
 
@@ -197,24 +269,35 @@ def run_episode(
             (0: plan once, at touchdown).
         replan_lead: stop re-planning this long before touchdown [s].
         trace: also record every tick (memory ``steps·T/dt·n·d·4`` floats).
+        limits: bounds on ticks and memory, checked before anything is
+            allocated (:class:`~footplace._validate.ResourceLimits`; default:
+            the policy's ``limits``, else 10^7 ticks, 2 GiB).
 
     Returns:
         :class:`StepLog`.
 
     Raises:
-        ConfigError: a setting does not fit the backend or the policy.
+        ConfigError: a setting does not fit the backend or the policy, or the
+            run would exceed ``limits``.
     """
     steps = positive_int("walker.steps", steps)
     n, d = backend.n, backend.axes
+    check_run_size(
+        limits if limits is not None else getattr(policy, "limits", None),
+        walkers=n,
+        axes=d,
+        steps=steps,
+        ticks_per_step=backend.ticks_per_step,
+        trace=bool(trace),
+        values={"walker.steps": steps, "walker.dt": backend.dt, "n": n},
+    )
     if policy.n != n:
         raise ConfigError("policy.n", policy.n, f"must equal walker n={n}")
     if policy.axes != d:
         raise ConfigError("policy.axes", policy.axes, f"must equal the walker's axes d={d}")
     targets = _targets(target_velocity, steps, n, d)
-    lost = np.zeros((steps, n), bool) if lost_records is None else np.broadcast_to(lost_records, (steps, n))
-    yaw_rate = float(np.asarray(yaw_rate, dtype=float)) if np.isfinite(yaw_rate) else None
-    if yaw_rate is None:
-        raise ConfigError("walker.yaw_rate", float(np.asarray(yaw_rate, dtype=float)), "must be finite")
+    lost = _lost_records(lost_records, steps, n)
+    yaw_rate = finite_number("walker.yaw_rate", yaw_rate)
     if yaw_rate and d < 2:
         raise ConfigError("walker.yaw_rate", yaw_rate, "needs a walker on two axes (walker.axes = 2)")
     replan_ticks = _replan_ticks(backend, replan_period, replan_lead)
@@ -223,10 +306,14 @@ def run_episode(
     side_log = np.zeros((steps, n), np.int8)
     alpha_log, beta_log = np.zeros((steps, n, d, 3)), np.zeros((steps, n, d, 3))
     status_log = np.zeros((steps, n), np.int8)
+    clamp_log = np.zeros((steps, n), bool)
+    reports_clamp = hasattr(policy, "clamped")
     heading = yaw_rate * backend.step_time * np.arange(steps) if yaw_rate else np.zeros(steps)
     recorder = _TraceRecorder(backend, sensor, steps) if trace else None
 
     backend.reset(sensor)
+    if hasattr(sensor, "touchdown"):
+        sensor.touchdown(backend.stance_foot())  # the robot's estimator learns its stance foot
     pos_rows, vel_rows = position_rows(d), velocity_rows(d)
     turn = yaw_rate != 0.0
 
@@ -267,6 +354,8 @@ def run_episode(
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
             plan_target = plan_target @ _rotation(heading[step] + yaw_rate * backend.step_time - psi).T
         placement = policy.plan(Touchdown(mx0, mv0, plan_target, side))
+        if reports_clamp:
+            clamp_log[step] = policy.clamped & active
         bad = active & ~np.isfinite(placement).all(axis=-1)
         placement = np.where((active & ~bad)[:, None], placement, 0.0)
         truth = backend.state()
@@ -288,9 +377,22 @@ def run_episode(
         world = placement @ _rotation(psi).T if turn else placement
         if replan_ticks:
             world = _advance_replanning(
-                backend, policy, sensor, replan_ticks, world, plan_target, side, stance, psi, turn, on_tick
+                backend,
+                policy,
+                sensor,
+                replan_ticks,
+                world,
+                plan_target,
+                side,
+                stance,
+                psi,
+                turn,
+                on_tick,
+                clamp_log[step] if reports_clamp else None,
             )
         realized = backend.touchdown(world, sensor, on_tick)
+        if hasattr(sensor, "touchdown"):
+            sensor.touchdown(backend.stance_foot())
         active = backend.status == Status.WALKING
         out = sensor.output
         log["velocity_final"][step] = backend.velocity_end @ to_step if turn else backend.velocity_end
@@ -300,7 +402,8 @@ def run_episode(
         log["placement_realized"][step] = realized @ _rotation(psi) if turn else realized
         status_log[step] = backend.status
         prev = (mx0, mv0, began, side)
-        began = placement
+        recorded = getattr(backend, "placement_recorded", None)  # a backend that records its own p̃
+        began = placement if recorded is None else (recorded @ _rotation(psi) if turn else recorded.copy())
     return StepLog(
         time_end=(np.arange(steps) + 1) * backend.step_time,
         target_velocity=np.array(targets[:-1]),
@@ -311,8 +414,25 @@ def run_episode(
         status=status_log,
         record_lost=np.array(lost),
         trace=None if recorder is None else recorder.result(),
+        placement_clamped=clamp_log if reports_clamp else None,
         **log,
     )
+
+
+def _lost_records(lost_records, steps, n):
+    """The lost-record mask as a bool ``(steps, n)`` array (booleans or 0/1 only)."""
+    if lost_records is None:
+        return np.zeros((steps, n), bool)
+    raw = np.asarray(lost_records)
+    if raw.dtype.kind not in "biu" or (raw.dtype.kind != "b" and not np.isin(raw, (0, 1)).all()):
+        shown = raw.tolist() if raw.size <= 10 else f"array of {raw.dtype} {raw.shape}"
+        raise ConfigError("lost_records", shown, "must be booleans, shape (steps, n)")
+    try:
+        return np.broadcast_to(raw.astype(bool), (steps, n))
+    except ValueError:
+        raise ConfigError(
+            "lost_records", raw.shape, f"must broadcast to (steps, n) = ({steps}, {n})"
+        ) from None
 
 
 def _targets(target_velocity, steps, n, d):
@@ -320,9 +440,7 @@ def _targets(target_velocity, steps, n, d):
 
     For d = 1 an ``(n,)`` or ``(steps + 1, n)`` schedule gains the axis.
     """
-    arr = np.asarray(target_velocity, dtype=float)
-    if not np.isfinite(arr).all():
-        raise ConfigError("walker.target_velocity", arr.tolist(), "must be finite")
+    arr = finite("walker.target_velocity", target_velocity)
     if d == 1 and arr.ndim in (1, 2):
         arr = arr[..., None]
     try:
@@ -337,8 +455,8 @@ def _targets(target_velocity, steps, n, d):
 
 def _replan_ticks(backend, period, lead):
     """Tick counts of the re-planning chunks of a step (empty: no re-planning)."""
-    period = float(non_negative("episode.replan_period", period))
-    lead = float(non_negative("episode.replan_lead", lead))
+    period = non_negative_number("episode.replan_period", period)
+    lead = non_negative_number("episode.replan_lead", lead)
     if period == 0.0:
         return []
     m, dt = backend.ticks_per_step, backend.dt
@@ -352,8 +470,13 @@ def _replan_ticks(backend, period, lead):
     return [b - a for a, b in zip([0, *marks[:-1]], marks, strict=True)]
 
 
-def _advance_replanning(backend, policy, sensor, chunks, world, target, side, stance, psi, turn, on_tick):
-    """Advance through the step in ``chunks``, re-planning after each from the fresher measurement."""
+def _advance_replanning(
+    backend, policy, sensor, chunks, world, target, side, stance, psi, turn, on_tick, clamped=None
+):
+    """Advance through the step in ``chunks``, re-planning after each from the fresher measurement.
+
+    ``clamped`` ``(n,)``, if given, gains (in place) every walker whose re-plan was clamped.
+    """
     d = backend.axes
     pos_rows, vel_rows = position_rows(d), velocity_rows(d)
     elapsed = 0
@@ -373,6 +496,8 @@ def _advance_replanning(backend, policy, sensor, chunks, world, target, side, st
         v0 = np.where(active[:, None], v0, 0.0)
         placement = policy.plan(Touchdown(x0, v0, target, side))
         fine = active & np.isfinite(placement).all(axis=-1)
+        if clamped is not None:
+            clamped |= policy.clamped & fine
         new = placement @ _rotation(psi).T if turn else placement
         world = np.where(fine[:, None], new, world)
     return world

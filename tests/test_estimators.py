@@ -1,0 +1,141 @@
+"""The robot's state estimators (issue 8): the same for every controller, a property of the robot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from footplace.control import LipPolicy
+from footplace.errors import ConfigError, UnknownNameError
+from footplace.experiments import evaluate, load_scenario, simulate
+from footplace.models import propagate, time_constant
+from footplace.sensing import SensorChain
+from footplace.sensing.estimators import LagCompensation, LipKalman, _steady_gain, effective_lag
+from footplace.sim import LipWalker, run_episode
+
+
+def case2(estimator, *sets):
+    return load_scenario("case2").with_overrides([f'robot.state_estimator="{estimator}"', *sets])
+
+
+def sse(scenario, method="lip", seeds=1):
+    m = evaluate(simulate([scenario] * seeds, method, seeds=list(range(seeds))))
+    return np.median(m.sse_true), np.median(m.sse_measured)
+
+
+def test_effective_lag_is_the_sampled_filters_ramp_lag():
+    """Run the chain's own LowPass on a ramp and measure how late it comes out."""
+    from footplace.sensing import LowPass
+
+    tau, ts, slope = 0.0062, 0.001, 0.7
+    stage = LowPass(tau, ts)
+    stage.reset(np.zeros((1, 1)))
+    for k in range(1, 400):
+        out = stage.process(np.array([[slope * k * ts]]))
+    measured_lag = (slope * 399 * ts - out[0, 0]) / slope
+    assert effective_lag(tau, ts) == pytest.approx(measured_lag, rel=1e-9)
+    assert effective_lag(0.0, ts) == 0.0
+    assert effective_lag(tau, ts) == pytest.approx(tau - ts / 2 + ts**2 / (12 * tau), rel=1e-4)
+
+
+def test_lag_compensation_removes_the_lip_policys_filter_error():
+    """Case 2's LIP error is the filter's lag (8.2e-2 m/s measured); compensated, it goes."""
+    lowpass_true, _ = sse(case2("lowpass"))
+    compensated_true, _ = sse(case2("lag_compensated"))
+    assert lowpass_true > 0.08
+    assert compensated_true < 2e-4  # measured 1.0e-4
+
+
+def test_lag_compensation_is_exact_on_a_ramp_of_the_filtered_signals():
+    """x̂ = y_x + τ_eff y_v recovers a position ramp that the sampled filter delays by τ_eff."""
+    tau, ts = 0.0062, 0.001
+    stage = LagCompensation(tau, ts, t_c=1e9)  # ω² ≈ 0: no acceleration term
+    lag = effective_lag(tau, ts)
+    v = 0.5
+    signal = np.array([[0.0], [v]])
+    stage.reset(signal)
+    stage.touchdown(np.zeros((1, 1)))
+    out = stage.process(np.array([[1.0 - v * lag], [v]]))  # a filtered ramp: the true position is 1.0
+    assert out[0, 0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_kalman_gain_is_a_fixed_point_of_the_riccati_recursion():
+    args = (1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 1e-3, 4e-3, 0.001, 0.1, 1e-9)
+    k = _steady_gain(*args, 4000)
+    again = _steady_gain(*args, 8000)
+    np.testing.assert_allclose(k, again, rtol=1e-6, atol=1e-12)
+    assert k.shape == (4, 2) and np.isfinite(k).all()
+
+
+def test_kalman_on_the_exact_lip_tracks_the_true_state():
+    """No noise, exact model: after its transient the estimate is the truth, the filter's lag undone."""
+    walker = LipWalker(n=1, initial_velocity=0.4)
+    sensor = SensorChain.from_parameters(
+        1,
+        0.001,
+        seeds=[0],
+        lowpass_time_constant=0.0062,
+        estimator="kalman",
+        model_time_constant=time_constant(1.2),
+    )
+    log = run_episode(walker, LipPolicy(n=1), sensor, 20, 0.5, trace=True)
+    tail = slice(-2000, None)
+    err = np.abs(log.trace.measured_velocity[tail] - log.trace.velocity[tail]).max()
+    assert err < 1e-6  # the plain low-pass lags by ≈ τ ẍ ≈ 5e-3 m/s here
+
+
+def test_kalman_beats_the_lowpass_at_realistic_noise_for_every_controller_family():
+    for method in ("lip", "online", "lip_integral"):
+        plain, _ = sse(case2("lowpass", "sensor.snr_db=40.0"), method, seeds=6)
+        kalman, _ = sse(case2("kalman", "sensor.snr_db=40.0"), method, seeds=6)
+        assert kalman < 0.8 * plain, method
+
+
+def test_every_controller_sees_the_same_estimator():
+    """The estimator is the robot's: the measurement a policy gets does not depend on the policy."""
+    a = simulate(case2("kalman", "walker.steps=20"), "lip")
+    b = simulate(case2("kalman", "walker.steps=20"), "online")
+    np.testing.assert_array_equal(a.measured_velocity_initial[0], b.measured_velocity_initial[0])
+
+
+def test_estimator_is_checked():
+    with pytest.raises(UnknownNameError):
+        load_scenario("case2").with_overrides(['robot.state_estimator="oracle"'])
+    with pytest.raises(ConfigError) as info:
+        load_scenario("case2").with_overrides(["robot.kalman_acceleration_std=-1.0"])
+    assert info.value.field == "robot.kalman_acceleration_std"
+    with pytest.raises(ConfigError) as info:
+        SensorChain.from_parameters(1, 0.001, seeds=[0], estimator="kalman")
+    assert info.value.field == "model_time_constant"
+
+
+def test_kalman_predicts_with_the_lip_between_samples():
+    """The filter's prediction step is eq. (1)-(2) about the stance foot (here the world origin)."""
+    t_c = float(time_constant(1.2))
+    stage = LipKalman(0.0, 0.001, t_c, np.zeros((2, 1)))
+    stage.reset(np.array([[0.01], [0.3]]))
+    stage.touchdown(np.zeros((1, 1)))
+    x, v = propagate(0.01, 0.3, 0.001, t_c)
+    out = stage.process(np.array([[x], [v]]))  # a measurement that agrees with the prediction
+    np.testing.assert_allclose(out[:, 0], [x, v], rtol=0, atol=1e-12)
+
+
+def test_noise_study_table_ranks_within_each_estimator(tmp_path):
+    from footplace.experiments.noise_study import run_noise_study
+
+    study = run_noise_study(
+        seeds=3,
+        snrs=(40.0,),
+        estimators=("lowpass", "kalman"),
+        replan=(0.0,),
+        methods=("lip", "capture_point"),
+    )
+    by = {(r["estimator"], r["method"]): r for r in study.rows}
+    assert len(study.rows) == 4
+    assert (
+        by[("kalman", "lip")]["true_median"] < 0.1 * by[("lowpass", "lip")]["true_median"]
+    )  # the lag is gone
+    text = study.to_markdown()
+    assert "### 40 dB, once per step" in text and "| `lip` |" in text and "(1)" in text and "(2)" in text
+    files = study.write(tmp_path)
+    assert sorted(f.name for f in files) == ["noise.csv", "noise.json", "noise.md"]
