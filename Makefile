@@ -11,7 +11,7 @@ BASE_STAMP := $(VENV)/.installed-base
 TEST_STAMP := $(VENV)/.installed-test
 SITE ?= build/site
 
-.PHONY: test test-slow reproduce docs bench lint clean venv
+.PHONY: test test-slow reproduce docs bench lint clean venv mutation
 
 venv: $(TEST_STAMP)
 
@@ -43,7 +43,19 @@ docs: $(TEST_STAMP)
 	$(PY) -m mkdocs build --strict --quiet --site-dir $(SITE)
 
 bench: $(TEST_STAMP)
+	@echo "bench: timing every benchmark in benchmarks/ (one core each; numbers only, nothing fails on timing) ..."
 	$(PY) benchmarks/run_all.py
+
+# Mutation testing of experiments/metrics.py, estimation/ and control/online.py against the tests
+# that cover them (pyproject.toml [tool.mutmut]); mutmut works on a copy in ./mutants, one process
+# at a time. Slow (tens of minutes); `$(VENV)/bin/mutmut show NAME` prints one survivor's diff.
+$(VENV)/.installed-mutation: $(TEST_STAMP)
+	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,docs,mutation]'
+	touch $@
+
+mutation: $(VENV)/.installed-mutation
+	nice -n 10 $(VENV)/bin/mutmut run --max-children 1
+	$(VENV)/bin/mutmut results
 
 lint: $(TEST_STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
