@@ -289,3 +289,16 @@ def test_own_local_cluster_matches_in_process(tmp_path):
     cluster = bench(tmp_path / "cluster", "--workers", "2")
     pd.testing.assert_frame_equal(table(local), table(cluster), check_exact=True)
     assert json.loads((cluster / "run.json").read_text())["executor"].startswith("Dask LocalCluster of 2")
+
+
+def test_points_that_cannot_share_a_batch_are_planned_apart():
+    """Every field build_batch needs shared (yaw rate, estimator, re-planning, axes ...) splits batches."""
+    from footplace.benchmark.points import select_points
+    from footplace.benchmark.tasks import plan_tasks
+    from footplace.experiments import build_batch
+
+    points = select_points(["3d/case1", "3d/turn", "case2", "case1"])
+    tasks = plan_tasks(points, ["lip"], range(2))
+    assert sorted(len(t.points) for t in tasks) == [1, 1, 2]  # case1 and case2 share one
+    for task in tasks:  # and every batch builds
+        build_batch([p.scenario for p in task.points for _ in range(2)], "lip")

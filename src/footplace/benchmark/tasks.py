@@ -34,7 +34,7 @@ import numpy as np
 import footplace
 from footplace.benchmark.points import ScenarioPoint
 from footplace.experiments.metrics import Metrics, evaluate
-from footplace.experiments.runner import build_batch, run_batch
+from footplace.experiments.runner import batch_key, build_batch, run_batch
 from footplace.sim import Status
 
 __all__ = [
@@ -184,20 +184,8 @@ def _task_key(method: str, units) -> str:
 
 
 def _batch_signature(point: ScenarioPoint, method: str):
-    s = point.scenario
-    return (
-        s.walker.step_time,
-        s.walker.dt,
-        s.walker.steps,
-        s.walker.reach,
-        s.sensor.sample_time or s.walker.dt,
-        json.dumps(s.policy_options(method), sort_keys=True),
-        # one backend per batch: the MuJoCo biped's body, gait and placement record are the model's
-        s.walker.backend,
-        s.walker.axes,
-        s.walker.placement_record,
-        json.dumps([None if x is None else dataclasses.asdict(x) for x in (s.biped, s.gait)], sort_keys=True),
-    )
+    """Points with equal signatures can share a batch (:func:`footplace.experiments.runner.batch_key`)."""
+    return batch_key(point.scenario, method)
 
 
 def plan_tasks(

@@ -23,7 +23,7 @@ from footplace.models import gait_rms, lateral_gait_rms, lateral_target_velocity
 from footplace.sensing import SensorChain, noise_std_for_snr
 from footplace.sim import LipWalker, StepLog, run_episode
 
-__all__ = ["Batch", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
+__all__ = ["Batch", "batch_key", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
 
 # independent random streams of one walker, keyed by (seed, stream)
 NOISE, PUSHES, LOSSES = 0, 1, 2
@@ -83,6 +83,39 @@ def _shared(scenarios, getter, field):
     if len(values) != 1:
         raise ConfigError(field, sorted(values), "must be the same for every walker of a batch")
     return values.pop()
+
+
+def batch_key(scenario: Scenario, method: str) -> tuple:
+    """What walkers must share to run in one batch: :func:`build_batch` refuses a mix.
+
+    The benchmark groups its tasks by this key; keep it in step with the
+    ``_shared`` checks of :func:`build_batch` and the backend builder.
+    """
+    import dataclasses
+    import json
+
+    s = scenario
+    body = [
+        None if x is None else dataclasses.asdict(x)
+        for x in (getattr(s, "biped", None), getattr(s, "gait", None))
+    ]
+    return (
+        s.walker.backend,
+        s.walker.axes,
+        s.walker.step_time,
+        s.walker.dt,
+        s.walker.steps,
+        s.walker.reach,
+        s.walker.yaw_rate,
+        s.walker.replan_period,
+        s.walker.replan_lead,
+        getattr(s.walker, "placement_record", "commanded"),
+        s.sensor.sample_time or s.walker.dt,
+        s.robot.state_estimator,
+        s.robot.kalman_acceleration_std,
+        json.dumps(s.policy_options(method), sort_keys=True),
+        json.dumps(body, sort_keys=True),
+    )
 
 
 def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
