@@ -70,6 +70,13 @@ def test_reproduce_writes_the_seven_files(tmp_path, capsys):
     assert case2_lip["paper_sse"] == 0.0817  # beside the paper's number
     assert f"| case2 | lip | {case2_lip['sse_measured']:.3g} | 0.0817 |" in printed
     assert all((tmp_path / f"fig{i}.png").stat().st_size > 10_000 for i in range(3, 8))
+    # the 3D study beside Table I (issue 6): per axis, and the same numbers printed and written
+    assert {"table3d.md", "table3d.csv", "table3d.json", "fig3d.png"} <= names
+    rows3d = json.loads((tmp_path / "table3d.json").read_text())
+    assert {r["case"] for r in rows3d} == {"3d/case1", "3d/case2", "3d/case3", "3d/case4"}
+    online2 = next(r for r in rows3d if (r["case"], r["method"]) == ("3d/case2", "online"))
+    assert online2["sse_measured_x"] < 2.0e-4 and online2["sse_measured_y"] < 2.3e-4
+    assert (tmp_path / "table3d.md").read_text() in printed
 
 
 def test_the_readme_example_runs(monkeypatch, capsys):

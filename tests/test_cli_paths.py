@@ -273,8 +273,22 @@ def fake_reproduce(monkeypatch):
         (Path(out) / "fig3.png").write_bytes(b"png")
         return [Path(out) / "fig3.png"]
 
+    class FakeTable3D:
+        def to_markdown(self):
+            return "| 3d |\n"
+
+        def write(self, out):
+            (Path(out) / "table3d.md").write_text("3d")
+            return [Path(out) / "table3d.md"]
+
+    class FakeFigure:
+        def savefig(self, path, **kwargs):
+            Path(path).write_bytes(b"png")
+
     monkeypatch.setattr(footplace.experiments, "run_table_one", lambda trace=False: FakeTable())
+    monkeypatch.setattr(footplace.experiments, "run_table_3d", lambda: FakeTable3D())
     monkeypatch.setattr(footplace.plots, "write_figures", fake_figures)
+    monkeypatch.setattr(footplace.plots, "figure_table_3d", lambda table: FakeFigure())
     return state
 
 
@@ -284,7 +298,10 @@ def test_reproduce_writes_a_new_folder_whole(tmp_path, capsys, fake_reproduce):
     assert status == 0
     assert listing(tmp_path) == {
         "results",
-        *(f"results/{n}" for n in ("table.md", "table.csv", "table.json", "fig3.png")),
+        *(
+            f"results/{n}"
+            for n in ("table.md", "table.csv", "table.json", "fig3.png", "table3d.md", "fig3d.png")
+        ),
     }
     assert f"{out}/table.md" in stdout and ".tmp-" not in stdout
     assert stat.S_IMODE(out.stat().st_mode) & 0o055  # not mkdtemp's private 0700
@@ -294,7 +311,15 @@ def test_reproduce_into_an_existing_folder_keeps_other_files(tmp_path, capsys, f
     (tmp_path / "notes.txt").write_text("mine")
     (tmp_path / "table.md").write_text("old")
     assert run(["reproduce", "--out", str(tmp_path)], capsys)[0] == 0
-    assert listing(tmp_path) == {"notes.txt", "table.md", "table.csv", "table.json", "fig3.png"}
+    assert listing(tmp_path) == {
+        "notes.txt",
+        "table.md",
+        "table.csv",
+        "table.json",
+        "fig3.png",
+        "table3d.md",
+        "fig3d.png",
+    }
     assert (tmp_path / "table.md").read_text() == "table.md"
 
 

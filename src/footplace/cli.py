@@ -155,13 +155,18 @@ def _save_figure(fig, path: Path) -> None:
 def _reproduce(args) -> int:
     out = _OutputFolder("--out", args.out)  # before any work
     try:
-        from footplace.experiments import run_table_one
-        from footplace.plots import write_figures
+        from footplace.experiments import run_table_3d, run_table_one
+        from footplace.plots import figure_table_3d, write_figures
 
         start = time.perf_counter()
         table = run_table_one(trace=True)
+        table3d = run_table_3d()
         try:
             staged = table.write(out.stage) + write_figures(table, out.stage, fmt=args.format)
+            staged += table3d.write(out.stage)
+            fig3d = out.stage / f"fig3d.{args.format}"
+            figure_table_3d(table3d).savefig(fig3d, dpi=120, format=args.format)
+            staged.append(fig3d)
         except OSError as exc:
             raise ConfigError(
                 "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
@@ -171,6 +176,8 @@ def _reproduce(args) -> int:
         out.discard()
     print("Table I reproduced (measured = what the robot's sensors report; true = ground truth):\n")
     print(table.to_markdown())
+    print("The four cases on the 3D LIP walker, per axis:\n")
+    print(table3d.to_markdown())
     print(f"wrote {', '.join(str(f) for f in files)} in {time.perf_counter() - start:.2f} s")
     return 0
 

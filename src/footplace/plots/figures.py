@@ -458,3 +458,47 @@ def figure_run(log, method: str, title: str, i: int = 0) -> Figure:
         axes[1].set_title("(b) per-step error |ẋ_f − ẋ_d|: true (solid) against measured (dashed)")
         fig.suptitle(title)
     return fig
+
+
+def figure_table_3d(table) -> Figure:
+    """The 3D study (:func:`footplace.experiments.run_table_3d`): per-axis steady-state errors.
+
+    One panel per axis; for each case, LIP and online side by side, the true
+    error as a filled bar and the measured one as a hollow bar on a log axis
+    (an exact case is drawn at :data:`ERROR_FLOOR`).
+    """
+    rows = table.rows()
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    fig = Figure(figsize=(12, 4.8), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    width = 0.8 / (2 * len(methods))
+    x = np.arange(len(cases))
+    for ax, axis in zip(axes, ("x", "y"), strict=True):
+        for j, method in enumerate(methods):
+            style = controller_style(method)
+            by_case = {r["case"]: r for r in rows if r["method"] == method}
+            for k, kind in enumerate(("true", "measured")):
+                values = [max(by_case[c][f"sse_{kind}_{axis}"] or ERROR_FLOOR, ERROR_FLOOR) for c in cases]
+                offset = (2 * j + k - len(methods) + 0.5) * width
+                ax.bar(
+                    x + offset,
+                    values,
+                    width,
+                    color=style.color if kind == "true" else "none",
+                    edgecolor=style.color,
+                    hatch=None if kind == "true" else "//",
+                    label=f"{controller_label(method)}: {kind}",
+                )
+        ax.set_yscale("log")
+        for i, c in enumerate(cases):
+            if all((r[f"sse_true_{axis}"] or 0.0) < ERROR_FLOOR for r in rows if r["case"] == c):
+                ax.annotate(f"exact\n(< {ERROR_FLOOR:g})", (x[i], ERROR_FLOOR * 3), ha="center", fontsize=9)
+        ax.set_xticks(x, [c.split("/")[-1] for c in cases])
+        ax.set_title(f"({'a' if axis == 'x' else 'b'}) {'sagittal' if axis == 'x' else 'lateral'} axis")
+        ax.set_xlabel("case (3D LIP walker, step width 0.2 m)")
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    axes[0].set_ylabel("steady-state |ẋ_f − ẋ_d| [m/s] (last 10 steps)")
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    fig.suptitle("3D study: the paper's four cases on both axes, true (filled) and measured (hatched)")
+    return fig
