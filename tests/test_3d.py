@@ -77,7 +77,7 @@ def test_the_side_offset_absorbs_a_constant_lateral_bias():
 def test_frames_agree_with_the_side_offset_and_differ_without():
     _, stance = run("3d/case4", "online")
     _, world = run("3d/case4", "online", lateral_frame="world")
-    assert world.sse_measured_y[0] == pytest.approx(stance.sse_measured_y[0], rel=1e-6)
+    assert world.sse_measured_y[0] == pytest.approx(stance.sse_measured_y[0], rel=1e-12)  # measured 8.6e-14
     _, stance = run("3d/case2", "online", side_offset=False)
     _, world = run("3d/case2", "online", side_offset=False, lateral_frame="world")
     assert world.sse_measured_y[0] > 10 * stance.sse_measured_y[0]  # the filter lag alternates in world
@@ -88,7 +88,9 @@ def test_sagittal_scenario_runs_on_one_axis_and_3d_case1_x_matches_it():
     spatial = simulate(load_scenario("3d/case1"), "lip")
     assert sagittal.velocity_final.shape == (60, 1, 1) and spatial.velocity_final.shape == (60, 1, 2)
     # the LIP is isotropic and the axes decouple: the sagittal motion is the same
-    np.testing.assert_allclose(spatial.velocity_final[..., 0], sagittal.velocity_final[..., 0], atol=1e-12)
+    np.testing.assert_allclose(  # measured: bit-identical
+        spatial.velocity_final[..., 0], sagittal.velocity_final[..., 0], rtol=0, atol=1e-15
+    )
 
 
 def test_stance_side_alternates_and_feet_alternate_around_the_path():
@@ -96,7 +98,7 @@ def test_stance_side_alternates_and_feet_alternate_around_the_path():
     np.testing.assert_array_equal(log.stance_side[:, 0], np.where(np.arange(60) % 2 == 0, 1, -1))
     feet_y = log.stance_foot[-10:, 0, 1]
     assert np.all(np.diff(np.sign(feet_y - feet_y.mean())) != 0)  # left, right, left, ...
-    assert np.abs(np.diff(feet_y)) == pytest.approx(0.2, abs=1e-6)
+    assert np.abs(np.diff(feet_y)) == pytest.approx(0.2, abs=1e-13)  # measured 9.7e-15
 
 
 def test_lip_walker_is_a_backend():
@@ -122,7 +124,8 @@ def test_turning_follows_the_commanded_heading():
     chord = feet[2:] - feet[:-2]  # two steps: the chord's direction is the middle step's heading
     heading = np.unwrap(np.arctan2(chord[:, 1], chord[:, 0]))
     turned = heading[-1] - heading[-21]
-    assert turned == pytest.approx(scenario.walker.yaw_rate * 20 * scenario.walker.step_time, rel=0.02)
+    # measured: 5.9e-7 relative
+    assert turned == pytest.approx(scenario.walker.yaw_rate * 20 * scenario.walker.step_time, rel=5e-6)
 
 
 # -- bad input -----------------------------------------------------------------
@@ -191,9 +194,17 @@ def test_3d_scenario_round_trips_and_names_its_axes():
     assert again == scenario
 
 
-def test_every_controller_builds_in_3d():
+@pytest.mark.parametrize("frame", ["stance", "world"])
+def test_every_controller_in_3d_plans_each_axis_as_in_1d(frame):
+    """The LIP is isotropic: untrained, each axis of a 3D plan (either lateral frame; mirroring is
+    a change of frame) is bit-identical to the 1D controller on that axis's measurements."""
+    rng = np.random.default_rng(1)
     for method in POLICIES:
-        policy = make_policy(method, n=3, axes=2)
+        policy = make_policy(method, n=3, axes=2, lateral_frame=frame)
         assert policy.alpha.shape == (3, 2, 3) and policy.beta.shape == (3, 2, 3)
-        out = policy.plan(Touchdown(np.zeros((3, 2)), np.full((3, 2), 0.3), np.full((3, 2), 0.5), [1, -1, 1]))
-        assert out.shape == (3, 2) and np.isfinite(out).all()
+        x0, v0, vd = rng.uniform(-0.6, 0.6, (3, 3, 2))  # (x0 | v0 | vd, walker, axis)
+        out = policy.plan(Touchdown(x0, v0, vd, [1, -1, 1]))
+        assert out.shape == (3, 2), method
+        for axis in (0, 1):
+            planar = make_policy(method, n=3).plan(x0[:, axis], v0[:, axis], vd[:, axis])
+            np.testing.assert_array_equal(out[:, axis], planar, err_msg=f"{method} axis {axis}")

@@ -192,13 +192,16 @@ def test_lip_integral_needs_the_target_and_changes_nothing():
 @pytest.mark.parametrize("method", METHODS)
 def test_an_absurd_record_cannot_plan_beyond_the_reach(method, axes):
     policy = POLICIES[method](n=N, axes=axes)
+    alone = POLICIES[method](n=1, axes=axes)  # walker 0 on its own
     shape = (N,) if axes == 1 else (N, axes)
     huge = np.full(shape, 1e300)
     huge[0] = 0.4  # walker 0 sees ordinary data
     for _ in range(10):
         policy.observe(record(d=axes, velocity_final=huge, placement=huge))
+        alone.observe(record(n=1, d=axes, velocity_final=huge[:1], placement=huge[:1]))
         placement = policy.plan(touchdown(d=axes))
-        assert np.isfinite(placement).all()
+        # the absurd walkers 1, 2 leave walker 0's plan bit-identical to that of a batch of one
+        np.testing.assert_array_equal(placement[0], alone.plan(touchdown(n=1, d=axes))[0])
         length = np.abs(placement) if axes == 1 else np.hypot(placement[:, 0], placement[:, 1])
         assert np.all(length <= policy.robot.max_placement * (1 + 1e-15))
         assert policy.clamped.shape == (N,) and policy.clamped.dtype == bool

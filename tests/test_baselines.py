@@ -87,10 +87,11 @@ def test_exact_policies_stay_on_the_periodic_gait(method, step_time):
     )
     start = periodic_gait(vd, step_time, time_constant(heights))
     log = walk(policy, heights, start, vd, 20, step_time)
-    np.testing.assert_allclose(log.velocity_final, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(log.velocity_initial, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-9)
+    # measured: within 1.3e-13 over every method, height and step time
+    np.testing.assert_allclose(log.velocity_final, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log.velocity_initial, np.broadcast_to(vd, (20, vd.size)), rtol=0, atol=1e-12)
     np.testing.assert_allclose(
-        log.com_rel_stance, np.broadcast_to(start[0], (20, vd.size)), rtol=0, atol=1e-9
+        log.com_rel_stance, np.broadcast_to(start[0], (20, vd.size)), rtol=0, atol=1e-12
     )
 
 
@@ -123,19 +124,22 @@ def test_raibert_stays_at_and_converges_to_its_own_fixed_point(step_time, pole):
     policy = RaibertPolicy(com_height=heights, step_time=step_time, n=heights.size, gain=gain)
     v_star = raibert_fixed_point(vd, policy.gain, step_time, t_c)
     np.testing.assert_allclose(
-        v_star, raibert_fixed_point_numeric(vd, policy.gain, step_time, t_c), atol=1e-12
-    )
+        v_star, raibert_fixed_point_numeric(vd, policy.gain, step_time, t_c), rtol=0, atol=3e-15
+    )  # measured 3.3e-16
     # never the target; with a positive gain an undershoot
     assert np.all(np.abs(v_star - vd) > 1e-3 * np.abs(vd))
     positive = gain > 0
     assert np.all((v_star / vd)[positive] > 0) and np.all((v_star / vd)[positive] < 1)
 
     log = walk(policy, heights, periodic_gait(v_star, step_time, t_c), vd, 20, step_time)
-    np.testing.assert_allclose(log.velocity_final, np.broadcast_to(v_star, (20, vd.size)), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(  # measured 2.3e-14
+        log.velocity_final, np.broadcast_to(v_star, (20, vd.size)), rtol=0, atol=2e-13
+    )
 
     policy.reset()
     log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 40, step_time)
-    np.testing.assert_allclose(log.velocity_final[-1], v_star, rtol=0, atol=1e-7)
+    # the error shrinks by |pole| ≤ 0.5 per step: 0.5^39 · 0.3 m/s ≈ 5e-13; measured 3.6e-12
+    np.testing.assert_allclose(log.velocity_final[-1], v_star, rtol=0, atol=2e-11)
 
 
 def test_raibert_deadbeat_gain_settles_in_one_step():
@@ -144,7 +148,9 @@ def test_raibert_deadbeat_gain_settles_in_one_step():
     v_star = raibert_fixed_point(vd, policy.gain, 0.5, time_constant(heights))
     log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 3, 0.5)
     # the first step's end is set by the initial state; the placement made during it fixes the next
-    np.testing.assert_allclose(log.velocity_final[1:], np.broadcast_to(v_star, (2, vd.size)), atol=1e-12)
+    np.testing.assert_allclose(
+        log.velocity_final[1:], np.broadcast_to(v_star, (2, vd.size)), rtol=0, atol=1e-13
+    )  # measured 1.4e-14
 
 
 # -- tier 2: closed forms in the docstrings ------------------------------------------------
@@ -166,7 +172,7 @@ def test_hlip_deadbeat_gain_makes_the_step_map_nilpotent():
     a, b = hlip_step_matrices(t_s, t_d, t_c)
     k = hlip_deadbeat_gain(t_s, t_d, t_c)
     closed = a + b[..., :, None] * k[..., None, :]
-    np.testing.assert_allclose(closed @ closed, 0.0, atol=1e-12)
+    np.testing.assert_allclose(closed @ closed, 0.0, rtol=0, atol=2e-15)  # measured 1.6e-16
 
 
 def test_hlip_without_double_support_is_the_lip_placement(rng):
@@ -187,10 +193,10 @@ def test_hlip_with_double_support_is_deadbeat_on_its_own_model(rng):
         placement = policy.plan(x0, v0, vd)
         v_pre = end_velocity(x0 + v0 * t_d, v0, t_s, t_c)
         x0, v0 = -placement, v_pre
-    np.testing.assert_allclose(v0, vd, atol=1e-12)
-    np.testing.assert_allclose(end_velocity(x0 + v0 * t_d, v0, t_s, t_c), vd, atol=1e-12)
+    np.testing.assert_allclose(v0, vd, rtol=0, atol=1e-14)  # measured 1.2e-15
+    np.testing.assert_allclose(end_velocity(x0 + v0 * t_d, v0, t_s, t_c), vd, rtol=0, atol=1e-14)
     x_star, _ = policy.orbit(vd)
-    np.testing.assert_allclose(x0 + v0 * t_d, -x_star, atol=1e-12)  # single support starts at −x*
+    np.testing.assert_allclose(x0 + v0 * t_d, -x_star, rtol=0, atol=1e-14)  # single support starts at −x*
 
 
 def test_capture_point_contracts_by_exp_minus_tau_per_step():
@@ -212,7 +218,9 @@ def test_you_fit_is_ordinary_least_squares_on_a_well_conditioned_window(rng):
         rows.append([v0, v0 - vf, 1.0])
         targets.append(p)
     expected = np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)[0]
-    np.testing.assert_allclose(policy.coefficients[0, 0], expected, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(
+        policy.coefficients[0, 0], expected, rtol=1e-9, atol=3e-11
+    )  # measured 1.7e-10 rel, 2.9e-12 abs
     c = policy.coefficients[0, 0]  # walker 0, sagittal axis
     np.testing.assert_allclose(policy.beta[0, 0], [c[0] + c[1], -c[1], c[2]])
 
@@ -380,14 +388,25 @@ def rank_deficient_records(n):
 
 
 @pytest.mark.parametrize("method", sorted(POLICIES))
-def test_rank_deficient_windows_keep_outputs_finite(method):
+def test_rank_deficient_windows_teach_nothing(method):
+    """Every row the same LIP-exact step: nothing to learn, so each plan stays that of an untrained
+    policy of the same method (measured: within 5.4e-12 m; 5e-11 allowed), coefficients finite.
+
+    Exception: ``lip_integral`` on the standing/tiny windows, whose steps end at 0 m/s while
+    their target was 0.5 m/s: its integral must act on that error (measured 8.9e-2 m).
+    """
     for name, records in rank_deficient_records(2).items():
-        policy = make_policy(method, n=2)
+        policy, untrained = make_policy(method, n=2), make_policy(method, n=2)
+        missed_target = method == "lip_integral" and name in ("standing", "tiny")
         for record in records:
             policy.observe(record)
             placement = policy.plan(record.com_rel_stance, record.velocity_final, 0.5)
-            assert np.isfinite(placement).all(), name
+            expected = untrained.plan(record.com_rel_stance, record.velocity_final, 0.5)
+            if not missed_target:
+                np.testing.assert_allclose(placement, expected, rtol=0, atol=5e-11, err_msg=name)
             assert np.isfinite(policy.alpha).all() and np.isfinite(policy.beta).all(), name
+        if missed_target:
+            assert np.all(placement - expected < -0.05), name  # steps shorter: speed up towards 0.5
 
 
 # -- tier 3: closed loop -------------------------------------------------------------------
@@ -418,7 +437,7 @@ def test_integral_loop_follows_its_documented_recurrence():
         LipIntegralPolicy(integral_gain=k), 30, 0.5
     )
     e = log.axis(0).measured_velocity_final[:, 0] - 0.5
-    np.testing.assert_allclose(e[3:] - e[2:-1] + k * e[1:-2], 0.0, atol=1e-13)
+    np.testing.assert_allclose(e[3:] - e[2:-1] + k * e[1:-2], 0.0, rtol=0, atol=3e-14)  # measured 2.7e-15
     assert abs(e[1]) > 0.05 and abs(e[-1]) < 1e-6  # a real error, removed (double pole 1/2)
 
 

@@ -25,15 +25,22 @@ def test_case1_both_methods_reach_the_target_exactly(table):
         assert m["convergence_time"] == pytest.approx(1.0)  # deadbeat: end of step 1
 
 
-def test_case2_lip_row_is_calibrated_within_10_percent(table):
+def test_case2_lip_row_is_calibrated_within_3_percent(table):
     m, _, _ = _cell(table, "case2", "lip")
-    assert m["sse_measured"] == pytest.approx(PAPER["case2"]["lip"]["sse"], rel=0.10)
+    # the filter time constant is calibrated on this cell: measured 0.0822 vs 0.0817 (+0.6 %)
+    assert m["sse_measured"] == pytest.approx(PAPER["case2"]["lip"]["sse"], rel=0.03)
 
 
-@pytest.mark.parametrize("case", ["case3", "case4"])
-def test_lip_row_predicted_within_35_percent(table, case):
+@pytest.mark.parametrize(
+    ("case", "rel"),
+    [
+        ("case3", 0.35),  # measured 0.0425 vs 0.0556 (−24 %)
+        ("case4", 0.15),  # measured 0.2925 vs 0.28 (+4.5 %)
+    ],
+)
+def test_lip_row_predicted_from_the_calibration(table, case, rel):
     m, _, _ = _cell(table, case, "lip")
-    assert m["sse_measured"] == pytest.approx(PAPER[case]["lip"]["sse"], rel=0.35)
+    assert m["sse_measured"] == pytest.approx(PAPER[case]["lip"]["sse"], rel=rel)
 
 
 @pytest.mark.parametrize("case", ["case2", "case3", "case4"])

@@ -88,8 +88,10 @@ def test_closed_form_matches_independent_minimisers(rng, k):
     for _ in range(20):
         problem = random_problem(rng, k=k)
         theta = tikhonov_solve(*problem)
-        np.testing.assert_allclose(theta, augmented_lstsq(*problem), rtol=1e-6, atol=1e-9)
-        np.testing.assert_allclose(theta, newton_minimiser(*problem), rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(
+            theta, augmented_lstsq(*problem), rtol=1e-9, atol=3e-11
+        )  # measured 1.3e-10 rel, 2.9e-12 abs
+        np.testing.assert_allclose(theta, newton_minimiser(*problem), rtol=1e-9, atol=3e-11)
         # eq. (16) written out literally
         features, targets, prior, row_weights, reg = problem
         xtp = features.T * row_weights
@@ -109,7 +111,7 @@ def test_closed_form_is_the_minimum_of_the_objective(rng):
 def test_huge_reg_gives_prior(rng):
     features, targets, prior, row_weights, _ = random_problem(rng)
     theta = tikhonov_solve(features, targets, prior, row_weights, np.full(3, 1e12))
-    np.testing.assert_allclose(theta, prior, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(theta, prior, rtol=0, atol=5e-11)  # measured 4.8e-12
 
 
 def test_zero_reg_full_rank_gives_weighted_least_squares(rng):
@@ -133,7 +135,7 @@ def test_recovers_known_coefficients_noise_free(rng):
     targets = features @ truth
     prior = nominal_alpha(1.2, 0.5)
     theta = tikhonov_solve(features, targets, prior, step_weights(k), np.full(3, 1e-10))
-    np.testing.assert_allclose(theta, truth, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(theta, truth, rtol=1e-8, atol=3e-9)  # measured 1.4e-9 rel, 4.5e-10 abs
 
 
 def test_recovers_known_coefficients_lightly_noisy(rng):
@@ -147,8 +149,8 @@ def test_recovers_known_coefficients_lightly_noisy(rng):
     np.testing.assert_allclose(
         theta,
         augmented_lstsq(features, targets, nominal_beta(1.2, 0.5), step_weights(k), np.full(3, 1e-8)),
-        rtol=1e-6,
-        atol=1e-9,
+        rtol=2e-10,  # measured 2.6e-11 rel, 1.2e-13 abs
+        atol=1e-12,
     )
 
 
@@ -162,7 +164,10 @@ def test_paper_weights_on_steady_gait_move_only_the_offset():
     targets = features @ alpha0 + bias
     theta = tikhonov_solve(features, targets, alpha0, step_weights(2), PAPER_REG)
     np.testing.assert_allclose(
-        theta, augmented_lstsq(features, targets, alpha0, step_weights(2), PAPER_REG), rtol=1e-6, atol=1e-12
+        theta,
+        augmented_lstsq(features, targets, alpha0, step_weights(2), PAPER_REG),
+        rtol=5e-12,
+        atol=1e-13,  # measured 5.4e-13 rel
     )
     assert theta[2] == pytest.approx(bias, rel=0.01)
     np.testing.assert_allclose(theta[:2], alpha0[:2], atol=1e-3)
@@ -177,7 +182,7 @@ def test_small_magnitude_column_does_not_bias_other_coefficients(column_scale):
     expected = augmented_lstsq(features, targets, prior, row_weights, PAPER_REG)
     # expected ≈ [5.629, 2.21406, 0.14488]; the solver returns α3 ≈ 0.0652 at 1e-7
     theta = tikhonov_solve(features, targets, prior, row_weights, PAPER_REG)
-    np.testing.assert_allclose(theta, expected, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(theta, expected, rtol=5e-12, atol=1e-12)  # measured 5.1e-13 rel, 7.4e-14 abs
 
 
 # -- batching ------------------------------------------------------------------------------
@@ -251,9 +256,15 @@ def test_property_finite_and_shaped_on_hard_inputs(problem):
     with np.errstate(all="ignore"):
         theta = tikhonov_solve(features, targets, prior, row_weights, reg)
     assert theta.shape == prior.shape
-    assert np.all(np.isfinite(theta))
+    assert np.all(np.isfinite(theta))  # (the solver falls back to θ0 where it is not)
     if not np.any(row_weights):
         np.testing.assert_array_equal(theta, prior)
+    # a minimiser of (15) is never worse than the prior; checked where the objective is a finite
+    # float (31 of the 100 examples; measured max J(θ)/J(θ0) = 1 exactly, at θ = θ0)
+    with np.errstate(all="ignore"):
+        at_theta, at_prior = objective(theta, *problem), objective(prior, *problem)
+    if np.isfinite(at_theta) and np.isfinite(at_prior) and at_prior > 0:
+        assert at_theta <= at_prior * (1 + 1e-12), (at_theta, at_prior)
 
 
 @settings(max_examples=60, deadline=None)

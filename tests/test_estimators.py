@@ -63,8 +63,9 @@ def test_kalman_gain_is_a_fixed_point_of_the_riccati_recursion():
     args = (1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 1e-3, 4e-3, 0.001, 0.1, 1e-9)
     k = _steady_gain(*args, 4000)
     again = _steady_gain(*args, 8000)
-    np.testing.assert_allclose(k, again, rtol=1e-6, atol=1e-12)
-    assert k.shape == (4, 2) and np.isfinite(k).all()
+    # measured: 3.4e-16 apart (1.5 ulp of the unit entries); 2000 iterations would still be 7.8e-9
+    np.testing.assert_allclose(k, again, rtol=0, atol=3e-15)
+    assert k.shape == (4, 2)
 
 
 def test_kalman_on_the_exact_lip_tracks_the_true_state():

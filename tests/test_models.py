@@ -48,15 +48,37 @@ def test_nominal_coefficients_match_paper_to_four_digits(com_height, alpha0, bet
     assert four_digits(nominal_beta(com_height, STEP_TIME)) == beta0
 
 
-def test_nominal_coefficients_closed_form():
-    t_c = np.sqrt(1.2 / 9.81)
-    tau = STEP_TIME / t_c
-    np.testing.assert_allclose(time_constant(1.2), t_c, rtol=1e-15)
+def rk4_end_velocity(com_rel_stance, velocity, duration, t_c, steps=2000):
+    """ẋ(duration) of the LIP ODE ẍ = x / T_c² by classical RK4 (no closed form involved)."""
+    h = duration / steps
+    state = np.array([com_rel_stance, velocity], dtype=float)
+
+    def f(s):
+        return np.array([s[1], s[0] / t_c**2])
+
+    for _ in range(steps):
+        k1 = f(state)
+        k2 = f(state + h / 2 * k1)
+        k3 = f(state + h / 2 * k2)
+        k4 = f(state + h * k3)
+        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return state[1]
+
+
+@pytest.mark.parametrize("com_height", [1.2, 1.32])
+def test_nominal_coefficients_match_the_integrated_lip_ode(com_height):
+    """α0 = ∂ẋ_f/∂(x_0, ẋ_0) of the integrated ODE; β0 inverts it for x_0 = −p (eqs. (12), (19)).
+
+    RK4 with 2000 steps agrees with the closed forms to 6e-15 (relative); 5e-14 allowed.
+    """
+    t_c = np.sqrt(com_height / 9.81)
+    np.testing.assert_allclose(time_constant(com_height), t_c, rtol=1e-15)
+    a_x = rk4_end_velocity(1.0, 0.0, STEP_TIME, t_c)  # ẋ_f per metre of x_0
+    a_v = rk4_end_velocity(0.0, 1.0, STEP_TIME, t_c)  # ẋ_f per m/s of ẋ_0
+    np.testing.assert_allclose(nominal_alpha(com_height, STEP_TIME), [a_x, a_v, 0.0], rtol=5e-14, atol=0)
+    # ẋ_d = a_x·(−p) + a_v·ẋ_0  ⇒  p = (a_v/a_x)·ẋ_0 − (1/a_x)·ẋ_d
     np.testing.assert_allclose(
-        nominal_alpha(1.2, STEP_TIME), [np.sinh(tau) / t_c, np.cosh(tau), 0.0], rtol=1e-14
-    )
-    np.testing.assert_allclose(
-        nominal_beta(1.2, STEP_TIME), [t_c / np.tanh(tau), -t_c / np.sinh(tau), 0.0], rtol=1e-14
+        nominal_beta(com_height, STEP_TIME), [a_v / a_x, -1 / a_x, 0.0], rtol=5e-14, atol=0
     )
 
 
@@ -212,11 +234,11 @@ def test_periodic_gait_is_a_fixed_point(velocity, com_height):
     x0, v0 = periodic_gait(velocity, STEP_TIME, t_c)
     assert v0 == velocity
     xf, vf = propagate(x0, v0, STEP_TIME, t_c)
-    np.testing.assert_allclose(vf, velocity, atol=1e-14)
-    np.testing.assert_allclose(xf, -x0, atol=1e-14)  # symmetric arc
+    np.testing.assert_allclose(vf, velocity, rtol=1e-14, atol=1e-14)  # measured 7.6e-16 rel (was rtol=1e-7)
+    np.testing.assert_allclose(xf, -x0, rtol=1e-14, atol=1e-14)  # symmetric arc
     p = relative_placement_for_velocity(vf, velocity, STEP_TIME, t_c)
-    np.testing.assert_allclose(-p, x0, atol=1e-14)  # next step starts where this one did
-    np.testing.assert_allclose(p, t_c * velocity * np.tanh(STEP_TIME / t_c / 2), atol=1e-14)
+    np.testing.assert_allclose(-p, x0, rtol=1e-14, atol=1e-14)  # next step starts where this one did
+    np.testing.assert_allclose(p, t_c * velocity * np.tanh(STEP_TIME / t_c / 2), rtol=1e-14, atol=1e-14)
 
 
 # -- error propagation, eqs. (6) and (10) -------------------------------------------------
@@ -299,9 +321,29 @@ def test_gait_rms_broadcasts():
     np.testing.assert_allclose(rms_v[:, 2], 5 * rms_v[:, 0], rtol=1e-12)
 
 
-def test_public_names_are_exported():
-    for name in models.__all__:
-        assert hasattr(models, name), name
+def test_the_package_exports_exactly_the_public_names_of_its_modules():
+    """``footplace.models.__all__`` is the union of its modules' ``__all__``, each listing every public
+    function or constant the module defines, and ``import *`` gives exactly those objects."""
+    import inspect
+
+    from footplace.models import lip, lowpass
+
+    exported = set()
+    for module in (lip, lowpass):
+        defined = {
+            name
+            for name, value in vars(module).items()
+            if not name.startswith("_")
+            and (name.isupper() or (inspect.isfunction(value) and value.__module__ == module.__name__))
+        }
+        assert set(module.__all__) == defined, module.__name__
+        exported |= defined
+    assert sorted(models.__all__) == sorted(exported) and len(set(models.__all__)) == len(models.__all__)
+    namespace = {}
+    exec("from footplace.models import *", namespace)
+    assert {k: v for k, v in namespace.items() if k != "__builtins__"} == {
+        name: getattr(lip if name in lip.__all__ else lowpass, name) for name in exported
+    }
 
 
 def test_lowpass_gain_is_the_exact_sampled_first_order_response():

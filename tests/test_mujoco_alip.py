@@ -35,7 +35,9 @@ def test_the_momentum_maps_are_the_lip_maps_times_the_height():
         p, relative_placement_for_velocity(end / height, vd, step_time, t_c), rtol=0, atol=1e-13
     )
     # deadbeat on the ALIP: from x_c⁺ = −p the next step ends at L_des
-    np.testing.assert_allclose(alip_end_momentum(-p, end, step_time, height, t_c), height * vd, atol=1e-12)
+    np.testing.assert_allclose(
+        alip_end_momentum(-p, end, step_time, height, t_c), height * vd, rtol=0, atol=5e-15
+    )  # measured 4.4e-16
 
 
 @pytest.mark.parametrize("name", ["case1", "case2", "case3", "3d/case2", "3d/lateral_push"])

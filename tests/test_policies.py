@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -97,7 +99,7 @@ def test_lip_policy_batch_with_per_walker_heights(rng):
         assert p[i] == pytest.approx(single[0], rel=1e-15, abs=1e-15)
     t_c = time_constant(heights)
     _, v_end = propagate(-p, propagate(x0, v0, STEP_TIME, t_c)[1], STEP_TIME, t_c)
-    np.testing.assert_allclose(v_end, vd, atol=1e-12)
+    np.testing.assert_allclose(v_end, vd, rtol=0, atol=3e-15)  # measured 3.3e-16
 
 
 def test_lip_policy_ignores_observations(rng):
@@ -159,19 +161,32 @@ def test_online_estimates_are_eq16_over_the_last_k_rows(rng):
         y2 = np.array([r.placement[i] for r in last_fp])
         alpha = tikhonov_solve(x1, y1, policy.alpha0[i, 0], step_weights(2, 0.1), [0.1, 0.1, 0.001])
         beta = tikhonov_solve(x2, y2, policy.beta0[i, 0], step_weights(6, 0.1), [0.1, 0.1, 0.001])
-        np.testing.assert_allclose(policy.alpha[i, 0], alpha, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(policy.beta[i, 0], beta, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            policy.alpha[i, 0], alpha, rtol=1e-12, atol=1e-14
+        )  # measured 1.2e-13 rel, 2.4e-15 abs
+        np.testing.assert_allclose(policy.beta[i, 0], beta, rtol=1e-12, atol=1e-14)
 
 
-def test_online_plan_is_eq18_then_eq23(rng):
+def test_online_plan_reaches_the_target_two_steps_on_in_a_biased_world(rng):
+    """Eqs. (18) then (23), checked by what they are for: in a world whose steps all end 0.04 m/s
+    faster than the LIP says, the placement planned at step n makes step n+1 end at ẋ_d.
+
+    The two steps are propagated with the closed-form LIP map plus the bias (not with the
+    policy's coefficients). Measured after 8 records: |ẋ_f^{n+1} − ẋ_d| ≤ 3.4e-4 m/s
+    (the regularisation's pull towards α0); the LIP law misses by 0.128 m/s.
+    """
+    bias, t_c = 0.04, time_constant(1.2)
     policy = OnlineEstimationPolicy(n=3)
-    for record in lip_records(rng, 3, 8, bias=0.04):
+    for record in lip_records(rng, 3, 8, bias=bias):
         policy.observe(record)
     x0, v0, vd = rng.uniform(-0.2, 0, 3), rng.uniform(0.3, 0.7, 3), np.full(3, 0.5)
-    alpha, beta = policy.alpha[:, 0], policy.beta[:, 0]  # (n, 3): the sagittal axis
-    v_hat = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
-    expected = beta[:, 0] * v_hat + beta[:, 1] * vd + beta[:, 2]  # eq. (23)
-    np.testing.assert_allclose(policy.plan(x0, v0, vd), expected, rtol=1e-14)
+
+    def next_end_velocity(placement):
+        v_end_n = end_velocity(x0, v0, STEP_TIME, t_c) + bias  # end of step n
+        return end_velocity(-placement, v_end_n, STEP_TIME, t_c) + bias  # end of step n+1
+
+    assert np.all(np.abs(next_end_velocity(policy.plan(x0, v0, vd)) - vd) < 1e-3)
+    assert np.all(np.abs(next_end_velocity(LipPolicy(n=3).plan(x0, v0, vd)) - vd) > 0.1)
 
 
 def test_online_before_estimation_plans_like_lip(rng):
@@ -184,8 +199,9 @@ def test_online_keeps_nominal_coefficients_on_exact_lip_records(rng):
     policy = OnlineEstimationPolicy(n=3)
     for record in lip_records(rng, 3, 12):
         policy.observe(record)
-    np.testing.assert_allclose(policy.alpha, policy.alpha0, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(policy.beta, policy.beta0, rtol=0, atol=1e-9)
+    # measured: 2.2e-16 (a fraction of an ulp of α0 ≈ 5.6); 2e-15 allowed
+    np.testing.assert_allclose(policy.alpha, policy.alpha0, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(policy.beta, policy.beta0, rtol=0, atol=2e-15)
 
 
 def test_online_keeps_nominal_coefficients_on_a_steady_lip_gait():
@@ -196,8 +212,9 @@ def test_online_keeps_nominal_coefficients_on_a_steady_lip_gait():
     policy = OnlineEstimationPolicy()
     for _ in range(10):
         policy.observe(StepRecord(x0, v0, vf, -x0))
-    np.testing.assert_allclose(policy.alpha, policy.alpha0, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(policy.beta, policy.beta0, rtol=0, atol=1e-9)
+    # measured: 2.2e-16 (a fraction of an ulp of α0 ≈ 5.6); 2e-15 allowed
+    np.testing.assert_allclose(policy.alpha, policy.alpha0, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(policy.beta, policy.beta0, rtol=0, atol=2e-15)
 
 
 def test_online_recovers_a_biased_alpha3(rng):
@@ -231,6 +248,7 @@ def primed_policy(rng, n=3):
 @pytest.mark.parametrize("field", RECORD_FIELDS)
 def test_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
     policy = primed_policy(rng)
+    twin = copy.deepcopy(policy)  # never sees the bad record
     before = estimator_state(policy)
     good = lip_records(rng, 3, 1)[0]
     values = {name: getattr(good, name).copy() for name in RECORD_FIELDS}
@@ -241,9 +259,10 @@ def test_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
     message = str(info.value)
     assert field in message and repr(float(bad)) in message
     assert_state_equal(before, estimator_state(policy))
-    # the rejected call did not poison later ones
+    # the rejected call did not poison later ones: the next record acts exactly as without it
     policy.observe(good)
-    assert np.all(np.isfinite(policy.alpha)) and np.all(np.isfinite(policy.beta))
+    twin.observe(good)
+    assert_state_equal(estimator_state(twin), estimator_state(policy))
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
@@ -299,7 +318,6 @@ def test_invalid_entries_may_be_nan_and_are_ignored(rng):
     # all-invalid: nothing happens at all
     policy.observe(StepRecord(*(np.full(3, np.nan) for _ in RECORD_FIELDS)), np.zeros(3, bool))
     assert_state_equal(after, estimator_state(policy))
-    assert np.all(np.isfinite(policy.plan(np.full(3, -0.1), 0.5, 0.5)))
 
 
 def test_counts_follow_valid_mask(rng):
@@ -346,6 +364,9 @@ def test_ill_conditioned_windows_give_finite_coefficients_and_plans(seed, log_sc
         with np.errstate(all="ignore"):
             policy.observe(StepRecord(*values))
     assert np.all(np.isfinite(policy.alpha)) and np.all(np.isfinite(policy.beta))
+    if log_scale >= 5:  # the data outweigh Q: the fit, not a silent fall-back to the prior α0, β0
+        assert np.all(np.abs(policy.alpha - policy.alpha0).max(axis=(1, 2)) > 1e-2)
+        assert np.all(np.abs(policy.beta - policy.beta0).max(axis=(1, 2)) > 1e-2)
     with np.errstate(all="ignore"):
         p = policy.plan(rng.uniform(-0.2, 0, 2), rng.uniform(0, 1, 2), 0.5)
     assert p.shape == (2,) and np.all(np.isfinite(p))
@@ -353,13 +374,23 @@ def test_ill_conditioned_windows_give_finite_coefficients_and_plans(seed, log_sc
 
 @settings(max_examples=50, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), bias=st.floats(-1.0, 1.0))
-def test_plan_finite_after_arbitrary_moderate_records(seed, bias):
+def test_walkers_of_a_batch_learn_and_plan_independently(seed, bias):
+    """A batch of 3 is 3 policies of 1: walker i's plan after arbitrary moderate records is
+    bit-identical to that of a policy fed only walker i's records (and not the LIP plan)."""
     rng = np.random.default_rng(seed)
     policy = OnlineEstimationPolicy(n=3)
+    singles = [OnlineEstimationPolicy(n=1) for _ in range(3)]
     for _ in range(9):
-        policy.observe(StepRecord(*(rng.normal(scale=5.0, size=(4, 3)) + bias)))
-    p = policy.plan(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
-    assert p.shape == (3,) and np.all(np.isfinite(p))
+        values = rng.normal(scale=5.0, size=(4, 3)) + bias  # (field, walker)
+        policy.observe(StepRecord(*values))
+        for i, single in enumerate(singles):
+            single.observe(StepRecord(*values[:, i : i + 1]))
+    args = rng.normal(size=(3, 3))  # (x0 | v0 | vd, walker)
+    p = policy.plan(*args)
+    alone = np.concatenate([single.plan(*args[:, i : i + 1]) for i, single in enumerate(singles)])
+    np.testing.assert_array_equal(p, alone)
+    np.testing.assert_array_equal(policy.alpha[:, 0], np.concatenate([s.alpha[:, 0] for s in singles]))
+    assert not np.allclose(p, LipPolicy(n=3).plan(*args))  # it did learn something
 
 
 # -- construction and registry -----------------------------------------------------------------

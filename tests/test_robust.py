@@ -11,6 +11,8 @@ not, and on Cases 2-4 (no pushes) it is online_lag bit for bit.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -111,6 +113,7 @@ def test_invalid_configuration_names_the_field(options, field):
 @pytest.mark.parametrize("field", RECORD_FIELDS)
 def test_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
     policy = primed_policy(rng)
+    twin = copy.deepcopy(policy)  # never sees the bad record
     before = full_state(policy)
     good = lip_records(rng, 3, 1)[0]
     values = {name: getattr(good, name).copy() for name in RECORD_FIELDS}
@@ -119,8 +122,9 @@ def test_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
         policy.observe(StepRecord(**values))
     assert info.value.field == f"{field}[1]"
     assert_walker_state_equal(before, full_state(policy))
-    policy.observe(good)  # not poisoned
-    assert np.isfinite(policy.alpha).all() and np.isfinite(policy._scale_window).all()
+    policy.observe(good)  # not poisoned: the next record acts exactly as without the bad one
+    twin.observe(good)
+    assert_walker_state_equal(full_state(twin), full_state(policy))
 
 
 def test_missing_entries_may_be_nan_and_leave_that_walker_unchanged(rng):
@@ -191,10 +195,11 @@ def test_exact_sensing_on_the_periodic_gait_is_a_fixed_point(step_time):
     policy = OnlineRobustPolicy(com_height=heights, step_time=step_time, n=heights.size)
     log = walker.run(policy, 20, vd).axis(0)  # the sagittal view, (steps, n)
     steady = np.broadcast_to(vd, (20, vd.size))
-    np.testing.assert_allclose(log.velocity_final, steady, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(log.velocity_initial, steady, rtol=0, atol=1e-9)
+    # measured: within 9.2e-14 over the heights and step times
+    np.testing.assert_allclose(log.velocity_final, steady, rtol=0, atol=5e-13)
+    np.testing.assert_allclose(log.velocity_initial, steady, rtol=0, atol=5e-13)
     np.testing.assert_allclose(
-        log.com_rel_stance, np.broadcast_to(start[0], (20, vd.size)), rtol=0, atol=1e-9
+        log.com_rel_stance, np.broadcast_to(start[0], (20, vd.size)), rtol=0, atol=5e-13
     )
     assert not policy.rejected.any() and not policy.rejections.any()
 

@@ -147,7 +147,7 @@ def test_exact_lip_reaches_target_at_end_of_step_one():
     log = deadbeat_run()
     assert log.velocity_final.shape == (5, 3, 1)  # (steps, n, d)
     assert not np.allclose(log.velocity_final[0], 0.5)  # step 0 is not controlled
-    np.testing.assert_allclose(log.velocity_final[1:], 0.5, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log.velocity_final[1:], 0.5, rtol=0, atol=5e-13)  # measured 5.7e-14
     np.testing.assert_array_equal(log.status, Status.WALKING)
     assert not log.fallen.any()
     np.testing.assert_array_equal(log.fall_step, [-1, -1, -1])
@@ -155,7 +155,7 @@ def test_exact_lip_reaches_target_at_end_of_step_one():
     np.testing.assert_allclose(log.measured_velocity_final, log.velocity_final, atol=1e-15)
     np.testing.assert_allclose(log.measured_com_rel_stance, log.com_rel_stance, atol=1e-14)
     np.testing.assert_allclose(log.placement_realized, log.placement, atol=1e-14)
-    np.testing.assert_allclose(log.placement, log.placement_ideal, atol=1e-9)
+    np.testing.assert_allclose(log.placement, log.placement_ideal, rtol=0, atol=1e-13)  # measured 9.9e-15
     np.testing.assert_array_equal(
         log.alpha, np.broadcast_to(LipPolicy(com_height=HEIGHTS, n=3).alpha0, (5, 3, 1, 3))
     )
@@ -183,7 +183,9 @@ def test_target_schedule_is_tracked_with_one_step_delay():
     walker = SagittalWalker(dt=DT, n=2, initial_velocity=[0.5, 0.2])
     log = walker.run(LipPolicy(n=2), 5, schedule).axis(0)
     np.testing.assert_array_equal(log.target_velocity, np.broadcast_to(schedule[:-1], (5, 2)))
-    np.testing.assert_allclose(log.velocity_final[1:], np.broadcast_to(schedule[1:-1], (4, 2)), atol=1e-9)
+    np.testing.assert_allclose(
+        log.velocity_final[1:], np.broadcast_to(schedule[1:-1], (4, 2)), rtol=0, atol=5e-14
+    )  # measured 5.8e-15
 
 
 # -- batch = separate runs ------------------------------------------------------------------------
@@ -235,7 +237,7 @@ def test_walker_stepping_out_of_reach_falls_and_freezes():
     assert np.all(x_after == x_after[0])
     np.testing.assert_array_equal(log.trace.velocity[TICKS + 1 :, 1], 0.0)
     # the others are untouched by their neighbour's fall
-    np.testing.assert_allclose(log.velocity_final[1:, [0, 2]], 0.5, atol=1e-9)
+    np.testing.assert_allclose(log.velocity_final[1:, [0, 2]], 0.5, rtol=0, atol=5e-14)  # measured 5.2e-15
     assert_all_finite(log)
 
 
@@ -258,8 +260,8 @@ def test_huge_push_makes_a_walker_fall():
     assert jump == pytest.approx(0.1 * np.cosh(DT / time_constant(1.2)), rel=1e-9)
     # a small push is rejected by the deadbeat controller two steps later; an unpushed walker is unaffected
     assert abs(log.velocity_final[2, 0] - 0.5) > 1e-3
-    np.testing.assert_allclose(log.velocity_final[3:, 0], 0.5, atol=1e-9)
-    np.testing.assert_allclose(log.velocity_final[1:, 1], 0.5, atol=1e-9)
+    np.testing.assert_allclose(log.velocity_final[3:, 0], 0.5, rtol=0, atol=5e-14)  # measured 5.0e-15
+    np.testing.assert_allclose(log.velocity_final[1:, 1], 0.5, rtol=0, atol=5e-14)  # measured 5.2e-15
     assert_all_finite(log)
 
 
@@ -301,7 +303,7 @@ def test_nonfinite_placement_marks_walker_and_does_not_crash(from_call):
         "placement_ideal",
     ):
         assert np.all(np.isfinite(getattr(log, name))), name
-    np.testing.assert_allclose(log.velocity_final[1:, [0, 2]], 0.5, atol=1e-9)
+    np.testing.assert_allclose(log.velocity_final[1:, [0, 2]], 0.5, rtol=0, atol=5e-14)  # measured 5.2e-15
 
 
 def test_nonfinite_placement_leaves_step_log_finite():

@@ -45,13 +45,20 @@ step's frame with :meth:`~footplace.control.Policy.next_start`. No options.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace.control.base import Policy
 
 __all__ = ["AlipPolicy", "alip_end_momentum", "alip_placement"]
 
 
-def alip_end_momentum(com_rel_stance, momentum, step_time, com_height, t_c):
+def alip_end_momentum(
+    com_rel_stance: ArrayLike,
+    momentum: ArrayLike,
+    step_time: ArrayLike,
+    com_height: ArrayLike,
+    t_c: ArrayLike,
+) -> NDArray[np.float64]:
     """L⁻ per unit mass at the end of a step [m²/s]: H ℓ sinh(ℓT) x_c0 + cosh(ℓT) L_0, ℓ = 1/T_c.
 
     Args:
@@ -65,7 +72,13 @@ def alip_end_momentum(com_rel_stance, momentum, step_time, com_height, t_c):
     return com_height / t_c * np.sinh(tau) * com_rel_stance + np.cosh(tau) * momentum
 
 
-def alip_placement(end_momentum, target_momentum, step_time, com_height, t_c):
+def alip_placement(
+    end_momentum: ArrayLike,
+    target_momentum: ArrayLike,
+    step_time: ArrayLike,
+    com_height: ArrayLike,
+    t_c: ArrayLike,
+) -> NDArray[np.float64]:
     """Placement p = (cosh(ℓT) L⁻ − L_des) / (H ℓ sinh(ℓT)) [m] (momenta per unit mass [m²/s])."""
     tau = np.asarray(step_time, dtype=float) / t_c
     return (np.cosh(tau) * end_momentum - target_momentum) / (com_height / t_c * np.sinh(tau))
@@ -81,7 +94,9 @@ class AlipPolicy(Policy):
 
     name = "alip"
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         height, t_c = self.com_height, self.t_c
         momentum = height * v0  # L_0 / m, point-mass part [m²/s]
         end = self.next_start(alip_end_momentum(x0, momentum, self.step_time, height, t_c))

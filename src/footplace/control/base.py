@@ -57,7 +57,7 @@ from __future__ import annotations
 import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, fields, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,7 +149,9 @@ def _ndim(value):
         return 0
 
 
-def check_measurement(name, value, n, valid=None):
+def check_measurement(
+    name: str, value: ArrayLike, n: int, valid: NDArray[np.bool_] | None = None
+) -> NDArray[np.float64]:
     """Return ``value`` as a float array of shape ``(n,)``, or raise.
 
     Entries where ``valid`` is False are not checked (they will be ignored).
@@ -297,7 +299,7 @@ class Policy(ABC):
     Options: ClassVar[type] = NoOptions
     """The frozen dataclass of this policy's own options (validated on construction)."""
 
-    def __init_subclass__(cls, **kwargs) -> None:
+    def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         for old, new in HOOK_NAMES.items():  # the deprecated names, for one release
             if old in cls.__dict__ and new not in cls.__dict__:
@@ -317,13 +319,13 @@ class Policy(ABC):
     def __init__(
         self,
         robot: RobotKnowledge | None = None,
-        options=None,
+        options: Any = None,
         *,
         n: int | None = None,
         axes: int = 1,
         lateral_frame: str = "stance",
         limits: ResourceLimits | None = None,
-        **changes,
+        **changes: Any,
     ) -> None:
         limits = DEFAULT_LIMITS if limits is None else limits
         if not isinstance(limits, ResourceLimits):
@@ -648,15 +650,15 @@ class Policy(ABC):
         return self._unfold(self._beta0)
 
     # -- for subclasses: folded (n·d,) arrays ------------------------------
-    def current_alpha(self):
+    def current_alpha(self) -> NDArray[np.float64]:
         """Current α, folded ``(n·d, 3)``."""
         return self._alpha0
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         """Current β, folded ``(n·d, 3)``."""
         return self._beta0
 
-    def learn(self, record: StepRecord, valid):  # noqa: B027 -- optional: not every policy learns
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:  # noqa: B027 -- optional: not every policy learns
         """Learn from a validated, mirrored record of folded ``(n·d,)`` arrays.
 
         ``record.stance_side`` is s_n per folded entry on the lateral axis,
@@ -664,18 +666,22 @@ class Policy(ABC):
         """
 
     @abstractmethod
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Placement from validated, mirrored, folded ``(n·d,)`` inputs (in step n+1's frame).
 
         :attr:`plan_side` holds s_n of the step being planned from, per folded
         entry on the lateral axis (0 on the sagittal one); step n+1's side is −s_n.
         """
 
-    def next_start(self, velocity_end):
+    def next_start(self, velocity_end: NDArray[np.float64]) -> NDArray[np.float64]:
         """The end velocity of step n in step n+1's frame: c · ẋ_f (see the module docstring)."""
         return self.carry * velocity_end if self._mirrored else velocity_end
 
-    def lip_placement(self, x0, v0, vd):
+    def lip_placement(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """The fixed-LIP placement: eq. (2) prediction then eq. (7)/(9), folded."""
         v_end = self.next_start(self._alpha0[:, 0] * x0 + self._alpha0[:, 1] * v0)
         return self._beta0[:, 0] * v_end + self._beta0[:, 1] * vd

@@ -11,6 +11,7 @@ stops the robot; stepping a distance b(ẋ_d) behind it keeps walking:
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace.control.base import Policy
 from footplace.models import end_velocity
@@ -18,7 +19,9 @@ from footplace.models import end_velocity
 __all__ = ["CapturePointPolicy", "capture_point_offset"]
 
 
-def capture_point_offset(target_velocity, step_time, t_c):
+def capture_point_offset(
+    target_velocity: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """Offset b(ẋ_d) making the period-one gait at ẋ_d a fixed point [m].
 
     The period-one gait places the foot at p = T_c ẋ_d tanh(τ_s/2)
@@ -50,10 +53,12 @@ class CapturePointPolicy(Policy):
 
     name = "capture_point"
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         offset = capture_point_offset(1.0, self.step_time, self.t_c)
         return np.stack([self.t_c, -offset, np.zeros(self.batch)], axis=-1)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         v_end = self.next_start(end_velocity(x0, v0, self.step_time, self.t_c))  # eq. (2)
         return self.t_c * v_end - capture_point_offset(vd, self.step_time, self.t_c)

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import finite, non_negative
 from footplace.control.base import Policy
@@ -33,7 +34,9 @@ from footplace.models import periodic_gait, propagate, transition_matrix
 __all__ = ["HlipOptions", "HlipPolicy", "hlip_step_matrices", "hlip_deadbeat_gain"]
 
 
-def hlip_step_matrices(single_support_time, double_support_time, t_c):
+def hlip_step_matrices(
+    single_support_time: ArrayLike, double_support_time: ArrayLike, t_c: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(A, B) of the H-LIP step-to-step map, shapes ``(..., 2, 2)``, ``(..., 2)``."""
     phi = transition_matrix(single_support_time, t_c)  # (..., 2, 2)
     t_d = np.asarray(double_support_time, dtype=float)
@@ -43,7 +46,9 @@ def hlip_step_matrices(single_support_time, double_support_time, t_c):
     return phi @ ds, -phi[..., :, 0]
 
 
-def hlip_deadbeat_gain(single_support_time, double_support_time, t_c):
+def hlip_deadbeat_gain(
+    single_support_time: ArrayLike, double_support_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """K_deadbeat = [1, T_D + T_c coth(T_S/T_c)], shape ``(..., 2)``: A + B K is nilpotent."""
     tau = np.asarray(single_support_time, dtype=float) / t_c
     k2 = np.asarray(double_support_time, dtype=float) + t_c / np.tanh(tau)
@@ -57,7 +62,7 @@ class HlipOptions:
     double_support_time: object = 0.0
     gain: object = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         t_d = non_negative("policy.double_support_time", self.double_support_time)
         if t_d.ndim > 1:
             raise ConfigError(
@@ -107,7 +112,7 @@ class HlipPolicy(Policy):
     name = "hlip"
     Options = HlipOptions
 
-    def setup(self):
+    def setup(self) -> None:
         o = self.options
         t_d = np.repeat(np.broadcast_to(o.double_support_time, (self.n,)), self.axes)
         if np.any(t_d >= self.step_time):
@@ -127,18 +132,20 @@ class HlipPolicy(Policy):
             if np.any(np.max(np.abs(np.linalg.eigvals(closed)), axis=-1) >= 1):
                 raise ConfigError("policy.gain", o.gain.tolist(), "makes the H-LIP step-to-step map unstable")
 
-    def orbit(self, target_velocity):
+    def orbit(self, target_velocity: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """P1 orbit at ẋ_d: (pre-impact COM rel. stance [m], step length u* [m])."""
         x_end = -periodic_gait(target_velocity, self.single_support_time, self.t_c)[0]
         return x_end, 2 * x_end + target_velocity * self.double_support_time
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         k1, k2 = self.gain[:, 0], self.gain[:, 1]
         x_end_per_velocity, _ = self.orbit(1.0)
         b2 = (2 - k1) * x_end_per_velocity + self.double_support_time - k2
         return np.stack([k2, b2, np.zeros(self.batch)], axis=-1)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         x_pre, v_pre = propagate(x0 + v0 * self.double_support_time, v0, self.single_support_time, self.t_c)
         x_pre, v_pre = self.next_start(x_pre), self.next_start(v_pre)
         x_star, u_star = self.orbit(vd)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import positive_number
 from footplace.control.base import StepRecord
@@ -33,7 +34,7 @@ class IntegralOptions:
     integral_gain: float = 0.25
     integral_limit: float = 0.5
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         gain = positive_number("policy.integral_gain", self.integral_gain)
         if gain >= 1:
             raise ConfigError(
@@ -82,27 +83,27 @@ class LipIntegralPolicy(LipPolicy):
     name = "lip_integral"
     Options = IntegralOptions
 
-    def setup(self):
+    def setup(self) -> None:
         self.integral_gain = self.options.integral_gain
         self.integral_limit = self.options.integral_limit
         self.integral = np.zeros(self.batch)  # I [m/s]
 
-    def forget(self):
+    def forget(self) -> None:
         self.integral[...] = 0.0
 
     @property
-    def correction(self):
+    def correction(self) -> NDArray[np.float64]:
         """Current command correction −k_I I [m/s], ``(n,)``."""
         return -self.integral_gain * self.integral
 
-    def observe(self, record, valid=None):
+    def observe(self, record: StepRecord, valid: ArrayLike | None = None) -> None:
         if isinstance(record, StepRecord) and record.target_velocity is None:
             raise MeasurementError(
                 "record.target_velocity", None, "lip_integral needs the target each step was planned for"
             )
         super().observe(record, valid)
 
-    def learn(self, record, valid):
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         if self._observations < 2:
             return
         error = record.velocity_final - record.target_velocity
@@ -110,5 +111,7 @@ class LipIntegralPolicy(LipPolicy):
         updated = np.clip(self.integral + error, -bound, bound)
         self.integral[...] = updated if valid is None else np.where(valid, updated, self.integral)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         return self.lip_placement(x0, v0, vd + self.correction)

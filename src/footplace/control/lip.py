@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import NDArray
+
 from footplace.control.base import Policy
 
 __all__ = ["LipPolicy"]
@@ -19,5 +22,7 @@ class LipPolicy(Policy):
 
     name = "lip"
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         return self.lip_placement(x0, v0, vd)

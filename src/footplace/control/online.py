@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from footplace._validate import coefficient_weights, positive_int, positive_number
-from footplace.control.base import Policy
+from footplace.control.base import Policy, StepRecord
 from footplace.errors import ConfigError
 from footplace.estimation import WindowedTikhonov, step_weights
 
@@ -30,7 +32,7 @@ class VelocityMapOptions:
     gain_vel: float = 0.1
     reg_vel: tuple = (0.1, 0.1, 0.001)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "k_vel", positive_int("policy.k_vel", self.k_vel))
         object.__setattr__(self, "gain_vel", positive_number("policy.gain_vel", self.gain_vel))
         weights = coefficient_weights("policy.reg_vel", self.reg_vel)
@@ -57,7 +59,7 @@ class OnlineOptions(VelocityMapOptions):
     reg_fp: tuple = (0.1, 0.1, 0.001)
     side_offset: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         super().__post_init__()
         if not isinstance(self.side_offset, bool):
             raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
@@ -101,9 +103,9 @@ class OnlineEstimationPolicy(Policy):
     """
 
     name = "online"
-    Options = OnlineOptions
+    Options: ClassVar[type] = OnlineOptions
 
-    def setup(self):
+    def setup(self) -> None:
         o = self.options
         self.k_vel, self.k_fp = o.k_vel, o.k_fp
         k = max(self.k_vel, self.k_fp)
@@ -126,23 +128,23 @@ class OnlineEstimationPolicy(Policy):
         return prior, reg
 
     @property
-    def side_terms(self):
+    def side_terms(self) -> NDArray[np.float64]:
         """[α4, β4] of the side-dependent offset, ``(n, d, 2)`` [m/s, m] (0 without one)."""
         theta = self.estimator.theta
         if self.features == 3:
             return np.zeros((self.n, self.axes, 2))
         return self._unfold(theta[:, :, 3].copy())
 
-    def forget(self):
+    def forget(self) -> None:
         self.estimator.reset()
 
-    def current_alpha(self):
+    def current_alpha(self) -> NDArray[np.float64]:
         return self.estimator.theta[:, _ALPHA, :3].copy()
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         return self.estimator.theta[:, _BETA, :3].copy()
 
-    def regression_rows(self, record):
+    def regression_rows(self, record: StepRecord) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Both stages' regression rows and targets for one record, eqs. (14) and (21).
 
         α: [x̃_0, x̃̇_0, 1] → x̃̇_f;  β: [x̃̇_f^{n−1}, x̃̇_f^n, 1] → p̃^n.
@@ -162,12 +164,14 @@ class OnlineEstimationPolicy(Policy):
             rows[:, :, 3] = record.stance_side[:, None]  # s_n, both stages
         return rows, targets
 
-    def learn(self, record, valid):
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         rows, targets = self.regression_rows(record)
         mask = None if valid is None else valid[:, None]
         self.estimator.update_inplace(rows, targets, mask)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         theta = self.estimator.theta
         alpha, beta = theta[:, _ALPHA], theta[:, _BETA]
         v_end = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)

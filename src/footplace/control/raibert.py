@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import finite
 from footplace.control.base import Policy
@@ -29,7 +30,7 @@ def _step_map_terms(step_time, t_c):
     return np.cosh(tau), np.sinh(tau) / t_c
 
 
-def raibert_deadbeat_gain(step_time, t_c):
+def raibert_deadbeat_gain(step_time: ArrayLike, t_c: ArrayLike) -> NDArray[np.float64]:
     """Gain making the heuristic's LIP step-to-step map deadbeat [s].
 
     On an ideal LIP the heuristic gives ẋ_f^{n+1} = λ ẋ_f^n + k s ẋ_d with
@@ -44,7 +45,9 @@ def raibert_deadbeat_gain(step_time, t_c):
     return c / s - np.asarray(step_time, dtype=float) / 2
 
 
-def raibert_fixed_point(target_velocity, gain, step_time, t_c):
+def raibert_fixed_point(
+    target_velocity: ArrayLike, gain: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """End-of-step velocity the heuristic settles at on an ideal LIP [m/s].
 
     With exact sensing and model the closed loop is
@@ -80,7 +83,7 @@ class RaibertOptions:
 
     gain: object = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.gain is not None:
             gain = finite("policy.gain", self.gain)
             if gain.ndim > 1:
@@ -122,7 +125,7 @@ class RaibertPolicy(Policy):
     name = "raibert"
     Options = RaibertOptions
 
-    def setup(self):
+    def setup(self) -> None:
         gain = self.options.gain
         if gain is None:
             self.gain = raibert_deadbeat_gain(self.step_time, self.t_c)
@@ -135,9 +138,11 @@ class RaibertPolicy(Policy):
         if np.any(np.abs(pole) >= 1):
             raise ConfigError("policy.gain", gain.tolist(), "makes the LIP step-to-step map unstable")
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         return np.stack([self.step_time / 2 + self.gain, -self.gain, np.zeros(self.batch)], axis=-1)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         v_end = self.next_start(end_velocity(x0, v0, self.step_time, self.t_c))  # eq. (2)
         return v_end * self.step_time / 2 + self.gain * (v_end - vd)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import importlib
 import inspect
 from importlib.metadata import entry_points
+from typing import Any
 
 from footplace.control.alip import AlipPolicy
 from footplace.control.base import Policy
@@ -127,7 +128,7 @@ def available_policies() -> dict[str, str]:
     return names
 
 
-def make_policy(method: str, **kwargs) -> Policy:
+def make_policy(method: str, **kwargs: Any) -> Policy:
     """Construct the policy ``method`` resolves to (see :func:`resolve_policy`).
 
     ``kwargs`` are :class:`~footplace.control.Policy` arguments (``robot``,

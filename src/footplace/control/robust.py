@@ -16,8 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from footplace._validate import positive_int, positive_number
+from footplace.control.base import StepRecord
 from footplace.control.variants import OnlineRlsPolicy, RlsOptions
 
 __all__ = ["OnlineRobustPolicy", "RobustOptions"]
@@ -45,7 +47,7 @@ class RobustOptions(RlsOptions):
     max_rejections: int = 3
     scale_window: int = 8
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "gate_sigmas", positive_number("policy.gate_sigmas", self.gate_sigmas))
         object.__setattr__(self, "gate_floor", positive_number("policy.gate_floor", self.gate_floor))
@@ -139,7 +141,7 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
     Options = RobustOptions
     corrects_filter_lag = True
 
-    def setup(self):
+    def setup(self) -> None:
         super().setup()
         o = self.options
         self.gate_sigmas, self.gate_floor = o.gate_sigmas, o.gate_floor
@@ -151,27 +153,27 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
         self.rejections = np.zeros(self.batch, dtype=np.int64)
         self.rejected = np.zeros(self.batch, dtype=bool)
 
-    def forget(self):
+    def forget(self) -> None:
         super().forget()
         self._scale_window[...] = 0.0
         self._scale_count[...] = 0
         self.rejections[...] = 0
         self.rejected[...] = False
 
-    def innovations(self, record):
+    def innovations(self, record: StepRecord) -> NDArray[np.float64]:
         """|r_α|, |r_β| of a folded ``record`` under the current estimate, ``(n·d, 2)`` [m/s]."""
         rows, targets = self.regression_rows(record)  # (n, 2, 3), (n, 2)
         residual = targets - np.sum(rows * self.estimator.theta, axis=-1)  # [r_α, r_β]
         return np.abs(residual) / self._per_velocity
 
-    def gate(self):
+    def gate(self) -> NDArray[np.float64]:
         """Current gates γ_α, γ_β per folded entry, ``(n·d, 2)`` [m/s]; inf where not yet armed."""
         sigma = MAD_TO_SIGMA * np.median(self._scale_window, axis=-1)  # (n, 2)
         gate = np.maximum(self.gate_sigmas * sigma, self.gate_floor)
         armed = self._scale_count >= self.scale_window
         return np.where(armed[:, None], gate, np.inf)
 
-    def learn(self, record, valid):
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         present = np.ones(self.batch, dtype=bool) if valid is None else valid
         with np.errstate(invalid="ignore"):  # a missing entry may hold a non-finite value
             innovation = self.innovations(record)  # (n, 2)

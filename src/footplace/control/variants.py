@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import coefficient_weights, positive_int, positive_number
 from footplace.control.online import OnlineEstimationPolicy
@@ -50,7 +51,7 @@ class RlsOptions:
     reg_fp: tuple = (0.1, 0.1, 0.001)
     side_offset: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.side_offset, bool):
             raise ConfigError("policy.side_offset", self.side_offset, "must be true or false")
         object.__setattr__(self, "window", positive_int("policy.window", self.window))
@@ -102,7 +103,7 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
     corrects_filter_lag: ClassVar[bool] = False
     """True for a policy that aims at g ẋ_d with the robot's own filter lag g."""
 
-    def setup(self):
+    def setup(self) -> None:
         o = self.options
         prior, reg = self._prior_and_reg(o.reg_vel, o.reg_fp)
         self.k_vel = self.k_fp = o.window
@@ -118,11 +119,15 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
             self.filter_time_constant, self.filter_sample_time, self.step_time, self.t_c
         )  # g, (n·d,)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         return super().place(x0, v0, self.target_gain * vd)
 
 
-def lowpass_lip_gain(filter_time_constant, sample_time, step_time, t_c):
+def lowpass_lip_gain(
+    filter_time_constant: ArrayLike, sample_time: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """Ratio measured / true end-of-step velocity of a period-one LIP gait [–].
 
     The robot's filter is the first-order low-pass y_k = y_{k−1} + a (u_k −

@@ -17,9 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from footplace._validate import positive_int
-from footplace.control.base import Policy
+from footplace.control.base import Policy, StepRecord
 from footplace.control.online import VelocityMapOptions
 from footplace.estimation import WindowedTikhonov, step_weights
 from footplace.models import end_velocity
@@ -38,7 +39,7 @@ class YouOptions:
 
     k: int = 6
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "k", positive_int("policy.k", self.k))
 
 
@@ -46,7 +47,7 @@ class YouOptions:
 class YouAlphaOptions(VelocityMapOptions, YouOptions):
     """Options of :class:`YouWithVelocityMapPolicy`: ``k`` and the α stage's."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         YouOptions.__post_init__(self)
         VelocityMapOptions.__post_init__(self)
 
@@ -88,26 +89,26 @@ class YouRegressionPolicy(Policy):
     name = "you"
     Options = YouOptions
 
-    def setup(self):
+    def setup(self) -> None:
         self.k = self.options.k
         b1, b2 = self._beta0[:, 0], self._beta0[:, 1]
         prior = np.stack([b1 + b2, -b2, np.zeros(self.batch)], axis=-1)  # c0, (n·d, 3)
         self.estimator = WindowedTikhonov(prior, np.ones(self.k), np.zeros(3))
         self._row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def forget(self):
+    def forget(self) -> None:
         self.estimator.reset()
 
     @property
-    def coefficients(self):
+    def coefficients(self) -> NDArray[np.float64]:
         """Current [c1, c2, c3], ``(n, d, 3)`` [s, s, m]."""
         return self._unfold(self.estimator.theta.copy())
 
-    def current_beta(self):
+    def current_beta(self) -> NDArray[np.float64]:
         c = self.estimator.theta
         return np.stack([c[:, 0] + c[:, 1], -c[:, 1], c[:, 2]], axis=-1)
 
-    def learn(self, record, valid):
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         self._row[:, 0] = record.velocity_initial
         self._row[:, 1] = record.velocity_initial - record.velocity_final
         self.estimator.update_inplace(self._row, record.placement, valid)
@@ -116,7 +117,9 @@ class YouRegressionPolicy(Policy):
         """v = x̂̇_f^n, the LIP eq. (2) prediction from the measured state [m/s]."""
         return end_velocity(x0, v0, self.step_time, self.t_c)
 
-    def place(self, x0, v0, vd):
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         c = self.estimator.theta
         v_end = self.next_start(self._predict_end_velocity(x0, v0))
         return c[:, 0] * v_end + c[:, 1] * (v_end - vd) + c[:, 2]
@@ -143,21 +146,21 @@ class YouWithVelocityMapPolicy(YouRegressionPolicy):
     name = "you_alpha"
     Options = YouAlphaOptions
 
-    def setup(self):
+    def setup(self) -> None:
         super().setup()
         o = self.options
         weights = step_weights(o.k_vel, o.gain_vel)
         self.velocity_map = WindowedTikhonov(self._alpha0, weights, np.array(o.reg_vel))
         self._alpha_row = np.ones((self.batch, 3))  # scratch: constant column stays 1
 
-    def forget(self):
+    def forget(self) -> None:
         super().forget()
         self.velocity_map.reset()
 
-    def current_alpha(self):
+    def current_alpha(self) -> NDArray[np.float64]:
         return self.velocity_map.theta.copy()
 
-    def learn(self, record, valid):
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         super().learn(record, valid)
         self._alpha_row[:, 0] = record.com_rel_stance  # −p̃^n, eq. (14)
         self._alpha_row[:, 1] = record.velocity_initial

@@ -13,6 +13,7 @@ broadcasts against it.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import non_negative_number, positive_int
 
@@ -21,14 +22,16 @@ __all__ = ["step_weights", "tikhonov_solve"]
 _RIDGE = 1e-13  # relative ridge keeping a singular (Q = 0, rank-deficient) system solvable
 
 
-def step_weights(k, gain=0.1):
+def step_weights(k: int, gain: float = 0.1) -> NDArray[np.float64]:
     """Row weights diag(P) = G_P · [1, 2, ..., k], eq. (17); newest row last [–]."""
     k = positive_int("k", k)
     gain = non_negative_number("gain", gain)
     return gain * np.arange(1, k + 1, dtype=float)
 
 
-def tikhonov_solve(features, targets, prior, row_weights, reg):
+def tikhonov_solve(
+    features: ArrayLike, targets: ArrayLike, prior: ArrayLike, row_weights: ArrayLike, reg: ArrayLike
+) -> NDArray[np.float64]:
     """Closed-form solution (16) of the regularised problem (15).
 
     The columns of X (and the residual) are equilibrated before the normal

@@ -7,7 +7,10 @@ it meets the heaviest weight w_k = k of eq. (17).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import non_negative, positive_int
 from footplace.errors import ConfigError
@@ -25,7 +28,7 @@ class FifoWindow:
         count: rows pushed so far, capped at k, ``batch_shape``.
     """
 
-    def __init__(self, batch_shape, k, n_features):
+    def __init__(self, batch_shape: Iterable[int], k: int, n_features: int) -> None:
         self.k = positive_int("k", k)
         self.n_features = positive_int("n_features", n_features)
         self.batch_shape = tuple(batch_shape)
@@ -33,13 +36,13 @@ class FifoWindow:
         self.targets = np.zeros((*self.batch_shape, self.k))
         self.count = np.zeros(self.batch_shape, dtype=np.int64)
 
-    def reset(self):
+    def reset(self) -> None:
         """Empty every window."""
         self.features[...] = 0.0
         self.targets[...] = 0.0
         self.count[...] = 0
 
-    def push_inplace(self, row, target, mask=None):
+    def push_inplace(self, row: ArrayLike, target: ArrayLike, mask: ArrayLike | None = None) -> None:
         """Append one row per window (dropping the oldest), where ``mask`` holds.
 
         Args:
@@ -80,7 +83,9 @@ class WindowedTikhonov:
         min_rows: rows needed before estimating, broadcasting to the batch.
     """
 
-    def __init__(self, prior, row_weights, reg, min_rows=None):
+    def __init__(
+        self, prior: ArrayLike, row_weights: ArrayLike, reg: ArrayLike, min_rows: ArrayLike | None = None
+    ) -> None:
         self.prior = np.array(prior, dtype=float)
         self.row_weights = non_negative("row_weights", row_weights)
         self.reg = non_negative("reg", reg)
@@ -95,17 +100,17 @@ class WindowedTikhonov:
         self.window = FifoWindow(batch_shape, k, n)
         self.theta = self.prior.copy()
 
-    def reset(self):
+    def reset(self) -> None:
         """Empty the windows and return the estimate to the prior."""
         self.window.reset()
         self.theta[...] = self.prior
 
     @property
-    def ready(self):
+    def ready(self) -> NDArray[np.bool_]:
         """Boolean ``batch_shape``: the window holds enough rows to estimate."""
         return self.window.count >= self.min_rows
 
-    def update_inplace(self, row, target, mask=None):
+    def update_inplace(self, row: ArrayLike, target: ArrayLike, mask: ArrayLike | None = None) -> None:
         """Push one row per element and re-solve (16) where ready."""
         self.window.push_inplace(row, target, mask)
         ready = self.ready

@@ -14,6 +14,7 @@ Frames and names (paper, Sec. II):
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "GRAVITY",
@@ -37,7 +38,7 @@ GRAVITY = 9.81
 """Gravitational acceleration g [m/s²] (the value the paper's numbers use)."""
 
 
-def time_constant(com_height, gravity=GRAVITY):
+def time_constant(com_height: ArrayLike, gravity: float = GRAVITY) -> NDArray[np.float64]:
     """LIP time constant T_c = sqrt(z_c / g) [s].
 
     Args:
@@ -47,7 +48,7 @@ def time_constant(com_height, gravity=GRAVITY):
     return np.sqrt(np.asarray(com_height, dtype=float) / gravity)
 
 
-def transition_matrix(duration, t_c):
+def transition_matrix(duration: ArrayLike, t_c: ArrayLike) -> NDArray[np.float64]:
     """State-transition matrix of eqs. (1)-(2) over ``duration`` [s].
 
     [x_f − p*, ẋ_f]ᵀ = Φ [x_0 − p*, ẋ_0]ᵀ with, τ = t / T_c,
@@ -64,7 +65,9 @@ def transition_matrix(duration, t_c):
     return np.stack([row0, row1], axis=-2)
 
 
-def propagate(com_rel_stance, velocity, duration, t_c):
+def propagate(
+    com_rel_stance: ArrayLike, velocity: ArrayLike, duration: ArrayLike, t_c: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Propagate the LIP state over ``duration``, eqs. (1)-(2).
 
     x_f − p* = (x_0 − p*) cosh τ + ẋ_0 T_c sinh τ,
@@ -85,12 +88,16 @@ def propagate(com_rel_stance, velocity, duration, t_c):
     return com_rel_stance * ch + velocity * t_c * sh, com_rel_stance * sh / t_c + velocity * ch
 
 
-def end_velocity(com_rel_stance, velocity, step_time, t_c):
+def end_velocity(
+    com_rel_stance: ArrayLike, velocity: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """End-of-step velocity, eq. (2) with t = T_step [m/s]."""
     return propagate(com_rel_stance, velocity, step_time, t_c)[1]
 
 
-def relative_placement_for_velocity(velocity_initial, target_velocity, step_time, t_c):
+def relative_placement_for_velocity(
+    velocity_initial: ArrayLike, target_velocity: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """Placement relative to the COM reaching ``target_velocity``, eq. (9).
 
     p = T_c ẋ_0 coth τ_s − T_c ẋ_d csch τ_s,   τ_s = T_step / T_c,
@@ -114,7 +121,13 @@ def relative_placement_for_velocity(velocity_initial, target_velocity, step_time
     return t_c * (velocity_initial / np.tanh(tau) - target_velocity / np.sinh(tau))
 
 
-def placement_for_velocity(com_position, velocity_initial, target_velocity, step_time, t_c):
+def placement_for_velocity(
+    com_position: ArrayLike,
+    velocity_initial: ArrayLike,
+    target_velocity: ArrayLike,
+    step_time: ArrayLike,
+    t_c: ArrayLike,
+) -> NDArray[np.float64]:
     """Absolute foothold reaching ``target_velocity``, eq. (7).
 
     p* = x_0 + T_c ẋ_0 coth τ_s − T_c ẋ_d csch τ_s   [m], same frame as x_0.
@@ -124,7 +137,9 @@ def placement_for_velocity(com_position, velocity_initial, target_velocity, step
     )
 
 
-def nominal_alpha(com_height, step_time, gravity=GRAVITY):
+def nominal_alpha(
+    com_height: ArrayLike, step_time: ArrayLike, gravity: float = GRAVITY
+) -> NDArray[np.float64]:
     """Nominal velocity-map coefficients α0, eqs. (12)-(13).
 
     ẋ_f = α1 (−p) + α2 ẋ_0 + α3 with α0 = [sinh τ_s / T_c, cosh τ_s, 0].
@@ -141,7 +156,9 @@ def nominal_alpha(com_height, step_time, gravity=GRAVITY):
     return np.stack([np.sinh(tau) / t_c, np.cosh(tau), np.zeros_like(tau)], axis=-1)
 
 
-def nominal_beta(com_height, step_time, gravity=GRAVITY):
+def nominal_beta(
+    com_height: ArrayLike, step_time: ArrayLike, gravity: float = GRAVITY
+) -> NDArray[np.float64]:
     """Nominal placement-map coefficients β0, eqs. (19)-(20).
 
     p^n = β1 ẋ_f^{n−1} + β2 ẋ_f^n + β3 with β0 = [T_c coth τ_s, −T_c csch τ_s, 0].
@@ -154,7 +171,9 @@ def nominal_beta(com_height, step_time, gravity=GRAVITY):
     return np.stack([t_c / np.tanh(tau), -t_c / np.sinh(tau), np.zeros_like(tau)], axis=-1)
 
 
-def predicted_velocity_error(com_error, velocity_error, look_ahead, t_c):
+def predicted_velocity_error(
+    com_error: ArrayLike, velocity_error: ArrayLike, look_ahead: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """Error of the predicted end velocity from a state error, eq. (6).
 
     ê_ẋf = e_x0 sinh(τ_la) / T_c + e_ẋ0 cosh(τ_la),  τ_la = t_la / T_c   [m/s].
@@ -164,7 +183,13 @@ def predicted_velocity_error(com_error, velocity_error, look_ahead, t_c):
     return com_error * np.sinh(tau) / t_c + velocity_error * np.cosh(tau)
 
 
-def placement_error(com_error, velocity_error, look_ahead, step_time, t_c):
+def placement_error(
+    com_error: ArrayLike,
+    velocity_error: ArrayLike,
+    look_ahead: ArrayLike,
+    step_time: ArrayLike,
+    t_c: ArrayLike,
+) -> NDArray[np.float64]:
     """Placement error caused by a state error, eq. (10).
 
     ê_p = coth(τ_s) sinh(τ_la) e_x0 + T_c coth(τ_s) cosh(τ_la) e_ẋ0   [m].
@@ -173,7 +198,9 @@ def placement_error(com_error, velocity_error, look_ahead, step_time, t_c):
     return t_c / np.tanh(tau_s) * predicted_velocity_error(com_error, velocity_error, look_ahead, t_c)
 
 
-def periodic_gait(velocity, step_time, t_c):
+def periodic_gait(
+    velocity: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Start-of-step state of the period-one LIP gait at end velocity ``velocity``.
 
     A symmetric step starts at x_0 − p* = −T_c ẋ tanh(τ_s / 2) with ẋ_0 = ẋ
@@ -188,7 +215,9 @@ def periodic_gait(velocity, step_time, t_c):
     return -t_c * velocity * np.tanh(tau / 2), velocity
 
 
-def gait_rms(velocity, step_time, t_c, samples=1000):
+def gait_rms(
+    velocity: ArrayLike, step_time: ArrayLike, t_c: ArrayLike, samples: int = 1000
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """RMS of the COM position (relative to stance) and velocity over the periodic gait.
 
     The reference signal power for a sensor SNR: mean-square over one step of
@@ -206,7 +235,9 @@ def gait_rms(velocity, step_time, t_c, samples=1000):
     return np.sqrt(np.mean(x**2, axis=-1)), np.sqrt(np.mean(v**2, axis=-1))
 
 
-def lateral_target_velocity(velocity, step_width, stance_side, step_time, t_c):
+def lateral_target_velocity(
+    velocity: ArrayLike, step_width: ArrayLike, stance_side: ArrayLike, step_time: ArrayLike, t_c: ArrayLike
+) -> NDArray[np.float64]:
     """End-of-step lateral velocity of the period-two LIP orbit [m/s].
 
     With alternating stance feet a steady lateral gait is period-two: the COM
@@ -240,7 +271,9 @@ def lateral_target_velocity(velocity, step_width, stance_side, step_time, t_c):
     return np.asarray(velocity, dtype=float) - np.asarray(stance_side, dtype=float) * sway
 
 
-def lateral_gait_rms(velocity, step_width, step_time, t_c, samples=1000):
+def lateral_gait_rms(
+    velocity: ArrayLike, step_width: ArrayLike, step_time: ArrayLike, t_c: ArrayLike, samples: int = 1000
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """RMS of the lateral COM position (relative to stance) and velocity over the period-two orbit.
 
     The lateral counterpart of :func:`gait_rms`, over a left and a right step

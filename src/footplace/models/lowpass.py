@@ -7,11 +7,12 @@ policies (which predict what it reports).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["lowpass_gain"]
 
 
-def lowpass_gain(time_constant, sample_time):
+def lowpass_gain(time_constant: ArrayLike, sample_time: ArrayLike) -> NDArray[np.float64]:
     """Update gain a of y_k = y_{k−1} + a (u_k − y_{k−1}) [–].
 
     a = 1 − exp(−T_s / τ), the exact sampled response of τ ẏ = u − y to an

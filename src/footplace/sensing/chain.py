@@ -6,7 +6,10 @@ policy reading at touchdown sees the newest sample available then.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import finite, non_negative, positive_number, whole_ratio
 from footplace.errors import ConfigError
@@ -32,7 +35,7 @@ def velocity_rows(axes: int) -> slice:
     return slice(axes, 2 * axes)
 
 
-def noise_std_for_snr(snr_db, reference_rms):
+def noise_std_for_snr(snr_db: ArrayLike, reference_rms: ArrayLike) -> NDArray[np.float64]:
     """Noise standard deviation giving ``snr_db`` against a signal's RMS.
 
     SNR = 20 log10(rms_signal / σ)  ⇒  σ = rms_signal · 10^(−SNR/20).
@@ -57,7 +60,7 @@ class SensorChain:
         sample_time: sensor sample period [s]; a whole multiple of ``dt``.
     """
 
-    def __init__(self, stages, dt, sample_time=None):
+    def __init__(self, stages: Iterable[Stage], dt: float, sample_time: float | None = None) -> None:
         self.stages = [s for s in stages if type(s) is not Stage]
         self.dt = positive_number("walker.dt", dt)
         sample_time = self.dt if sample_time is None else positive_number("sensor.sample_time", sample_time)
@@ -65,26 +68,26 @@ class SensorChain:
         if self.ticks_per_sample is None:
             raise ConfigError("sensor.sample_time", sample_time, f"must be a whole multiple of dt={self.dt}")
         self.sample_time = sample_time
-        self.output = None
+        self.output: NDArray[np.float64] | None = None
 
     @classmethod
     def from_parameters(
         cls,
-        n,
-        dt,
+        n: int,
+        dt: float,
         *,
-        seeds,
-        axes=1,
-        noise_std=(0.0, 0.0),
-        lowpass_time_constant=0.0,
-        transport_delay=0.0,
-        com_position_bias=0.0,
-        sample_time=None,
-        estimator="lowpass",
-        model_time_constant=None,
-        acceleration_std=0.1,
-        estimator_time_constant=None,
-    ):
+        seeds: ArrayLike,
+        axes: int = 1,
+        noise_std: ArrayLike = (0.0, 0.0),
+        lowpass_time_constant: ArrayLike = 0.0,
+        transport_delay: ArrayLike = 0.0,
+        com_position_bias: ArrayLike = 0.0,
+        sample_time: float | None = None,
+        estimator: str = "lowpass",
+        model_time_constant: ArrayLike | None = None,
+        acceleration_std: float = 0.1,
+        estimator_time_constant: ArrayLike | None = None,
+    ) -> SensorChain:
         """The chain noise → low-pass → transport delay → COM bias [→ estimator] on a ``(2 d, n)`` signal.
 
         Args:
@@ -157,7 +160,7 @@ class SensorChain:
             stages.append(LipKalman(belief, ts, model_time_constant, noise, acceleration_std, axes=d))
         return cls(stages, dt, ts)
 
-    def touchdown(self, stance_foot):
+    def touchdown(self, stance_foot: ArrayLike) -> None:
         """Tell every stage that the support changed: the new stance foot ``(n, d)`` world [m].
 
         Called by the episode loop after each touchdown and after reset; the
@@ -167,7 +170,7 @@ class SensorChain:
         for stage in self.stages:
             stage.touchdown(stance_foot)
 
-    def reset(self, signal):
+    def reset(self, signal: ArrayLike) -> None:
         """Settle every stage at the true ``signal`` ``(channels, n)``."""
         out = np.array(signal, dtype=float)
         for stage in self.stages:
@@ -176,7 +179,7 @@ class SensorChain:
         self._held = self.output  # the held sample when no stage keeps one
         self._since_sample = 0
 
-    def tick(self, signal):
+    def tick(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance one simulation tick with the true ``signal``; returns the held output."""
         self._since_sample += 1
         if self._since_sample >= self.ticks_per_sample:

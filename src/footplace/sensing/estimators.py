@@ -20,6 +20,7 @@ reading bias or a transport delay: those stay in what they report.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import non_negative, non_negative_number, positive, positive_number
 from footplace.errors import ConfigError
@@ -32,7 +33,7 @@ ESTIMATORS = ("lowpass", "lag_compensated", "kalman")
 """Values of ``[robot] state_estimator``."""
 
 
-def effective_lag(time_constant, sample_time):
+def effective_lag(time_constant: ArrayLike, sample_time: ArrayLike) -> NDArray[np.float64]:
     """Lag of the sampled low-pass behind a ramp, τ_eff = T_s / (e^{T_s/τ} − 1) ≈ τ − T_s/2 [s].
 
     A ramp of slope r comes out r τ_eff late (:class:`~footplace.sensing.LowPass`); 0 for τ = 0.
@@ -45,11 +46,11 @@ def effective_lag(time_constant, sample_time):
 class _StanceAware(Stage):
     """A stage that needs the stance foot p* (world) of every walker and axis, ``(d, n)``."""
 
-    def __init__(self, axes):
+    def __init__(self, axes: int) -> None:
         self.axes = int(axes)
-        self._stance = None
+        self._stance: NDArray[np.float64] | None = None
 
-    def touchdown(self, stance_foot):
+    def touchdown(self, stance_foot: ArrayLike) -> None:
         """The new stance foot, ``(n, d)`` world [m] (called at every support exchange)."""
         self._stance = np.array(np.asarray(stance_foot, dtype=float).T)  # (d, n)
 
@@ -82,28 +83,28 @@ class LagCompensation(_StanceAware):
         axes: d.
     """
 
-    def __init__(self, time_constant, sample_time, t_c, axes=1):
+    def __init__(self, time_constant: ArrayLike, sample_time: float, t_c: ArrayLike, axes: int = 1) -> None:
         super().__init__(axes)
         tau = non_negative("robot.filter_time_constant", time_constant)
         ts = positive_number("sensor.sample_time", sample_time)
         self.lag = effective_lag(tau, ts)  # (n,) or ()
         self.gain = lowpass_gain(tau, ts)
         self.omega2 = 1.0 / np.asarray(positive("model.time_constant", t_c), dtype=float) ** 2
-        self._filtered_stance = None
+        self._filtered_stance: NDArray[np.float64] | None = None
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         n = signal.shape[-1]
         self._out = np.array(signal, dtype=float)
         self._filtered_stance = None
         self._stance_or_zero(n)
         return self._out.copy()
 
-    def touchdown(self, stance_foot):
+    def touchdown(self, stance_foot: ArrayLike) -> None:
         super().touchdown(stance_foot)
         if self._filtered_stance is None:  # the first call (after reset): settled at the stance
             self._filtered_stance = self._stance.copy()
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         d = self.axes
         stance = self._stance_or_zero(signal.shape[-1])
         if self._filtered_stance is None:
@@ -154,7 +155,15 @@ class LipKalman(_StanceAware):
     _ITERATIONS = 4000
     _MEASUREMENT_STD = 1e-9  # σ_z [m, m/s]: the filter's output is read exactly
 
-    def __init__(self, time_constant, sample_time, t_c, noise_std, acceleration_std=0.1, axes=1):
+    def __init__(
+        self,
+        time_constant: ArrayLike,
+        sample_time: float,
+        t_c: ArrayLike,
+        noise_std: ArrayLike,
+        acceleration_std: float = 0.1,
+        axes: int = 1,
+    ) -> None:
         super().__init__(axes)
         ts = positive_number("sensor.sample_time", sample_time)
         tau = np.atleast_1d(non_negative("robot.filter_time_constant", time_constant))
@@ -186,9 +195,9 @@ class LipKalman(_StanceAware):
                 if key not in gains:
                     gains[key] = _steady_gain(*key, ts, sigma_a, self._MEASUREMENT_STD, self._ITERATIONS)
                 self.gain[:, :, axis, i] = gains[key]
-        self._state = None
+        self._state: NDArray[np.float64] | None = None
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         d, n = self.axes, signal.shape[-1]
         signal = np.asarray(signal, dtype=float)
         self._state = np.empty((4, d, n))
@@ -198,7 +207,7 @@ class LipKalman(_StanceAware):
         self._out = np.array(signal)
         return self._out.copy()
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         d = self.axes
         stance = self._stance_or_zero(signal.shape[-1])
         x, v, yx, yv = self._state

@@ -10,7 +10,10 @@ overwritten by its next call.
 
 from __future__ import annotations
 
+from typing import Any, overload
+
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from footplace._validate import finite, non_negative, positive_int, positive_number
 from footplace.errors import ConfigError
@@ -19,7 +22,7 @@ from footplace.models import lowpass_gain
 __all__ = ["Stage", "WhiteNoise", "LowPass", "TransportDelay", "Bias"]
 
 
-def empty_aligned(shape, dtype=float):
+def empty_aligned(shape: int | tuple[int, ...], dtype: DTypeLike = float) -> NDArray[Any]:
     """An uninitialised float array starting on a 64-byte (cache-line) boundary.
 
     Vectorised numpy loops run markedly faster when their output starts on a
@@ -44,7 +47,7 @@ def empty_aligned(shape, dtype=float):
 class Stage:
     """Base of the stages: identity with no memory."""
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         """Put the stage's memory in steady state at ``signal`` ``(channels, n)``.
 
         Returns:
@@ -52,11 +55,11 @@ class Stage:
         """
         return signal
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         """One sensor sample in, one out."""
         return signal
 
-    def touchdown(self, stance_foot):
+    def touchdown(self, stance_foot: ArrayLike) -> None:
         """The support exchanged: the new stance foot ``(n, d)`` world [m] (most stages ignore it)."""
 
 
@@ -98,16 +101,23 @@ class WhiteNoise(Stage):
     _FLOAT32_BUFFER = 1024
     """Walkers from which the buffer holds z in float32 and σ is applied per sample."""
 
-    def __init__(self, std, seeds, block=512):
+    _rng_seeds: list[int]
+    _drawn: bool
+
+    def __init__(self, std: ArrayLike, seeds: ArrayLike, block: int = 512) -> None:
         # exact Python ints: a numpy array of mixed 64-bit seeds would round them
         self.seeds = [int(seeds)] if np.ndim(seeds) == 0 else [int(s) for s in seeds]
         self.std = non_negative("sensor.noise_std", std)
         self.block = positive_int("block", block)
-        self._buffer = None
-        self._rngs = None
+        self._buffer: NDArray[Any] | None = None
+        self._rngs: list[np.random.Generator] | None = None
         self.reset(None)
 
-    def reset(self, signal):
+    @overload
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    @overload
+    def reset(self, signal: None) -> None: ...
+    def reset(self, signal: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
         # Seeding a generator costs far more than restoring its state, so the
         # generators are built once per seed list and rewound on later resets.
         seeds = [int(s) for s in self.seeds]
@@ -150,7 +160,7 @@ class WhiteNoise(Stage):
                 self._buffer[:, :, walkers] = z
         self._cursor = 0
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._cursor >= self.block:
             self._refill(signal.shape[0])
         if self._scaled:
@@ -177,20 +187,20 @@ class LowPass(Stage):
         sample_time: T_s [s].
     """
 
-    def __init__(self, time_constant, sample_time):
+    def __init__(self, time_constant: ArrayLike, sample_time: float) -> None:
         tau = non_negative("sensor.lowpass_time_constant", time_constant)
         ts = positive_number("sensor.sample_time", sample_time)
         self.gain = lowpass_gain(tau, ts)
-        self._y = None
+        self._y: NDArray[np.float64] | None = None
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         signal = np.asarray(signal, dtype=float)
         self._y = empty_aligned(signal.shape)
         self._y[...] = signal
         self._tmp = empty_aligned(signal.shape)
         return self._y.copy()
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         np.subtract(signal, self._y, out=self._tmp)
         self._tmp *= self.gain
         self._y += self._tmp
@@ -205,14 +215,14 @@ class TransportDelay(Stage):
         sample_time: T_s [s].
     """
 
-    def __init__(self, delay, sample_time):
+    def __init__(self, delay: ArrayLike, sample_time: float) -> None:
         delay = non_negative("sensor.transport_delay", delay)
         ts = positive_number("sensor.sample_time", sample_time)
         self.samples = np.rint(delay / ts).astype(np.int64)
         self._length = int(self.samples.max()) + 1
-        self._ring = None
+        self._ring: NDArray[np.float64] | None = None
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         signal = np.asarray(signal, dtype=float)
         self._ring = np.repeat(signal[None], self._length, axis=0)  # (L, channels, n)
         self._head = 0
@@ -222,7 +232,7 @@ class TransportDelay(Stage):
         self._uniform = bool(np.all(self._lag == self._lag[0]))
         return signal
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         self._head = (self._head + 1) % self._length
         self._ring[self._head] = signal
         if self._uniform:
@@ -238,14 +248,14 @@ class Bias(Stage):
         offset: per channel and walker, broadcasting to ``(channels, n)``.
     """
 
-    def __init__(self, offset):
+    def __init__(self, offset: ArrayLike) -> None:
         self.offset = finite("sensor.bias", offset)
-        self._out = None
+        self._out: NDArray[np.float64] | None = None
 
-    def reset(self, signal):
+    def reset(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         return signal + self.offset
 
-    def process(self, signal):
+    def process(self, signal: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._out is None or self._out.shape != signal.shape:
             self._out = np.empty(signal.shape)
         np.add(signal, self.offset, out=self._out)

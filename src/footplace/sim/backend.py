@@ -29,12 +29,15 @@ reading error moves the real foothold, as on a robot.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
+
+from footplace.sensing import SensorChain
 
 __all__ = ["Backend", "Status", "TrueState"]
 
@@ -96,7 +99,7 @@ class Backend(Protocol):
     @property
     def key(self) -> tuple: ...
 
-    def reset(self, sensor) -> None:
+    def reset(self, sensor: SensorChain) -> None:
         """Put every walker in its initial state and settle ``sensor`` at the true signal.
 
         Step 0 begins; ``status`` is all :attr:`Status.WALKING`.
@@ -108,7 +111,13 @@ class Backend(Protocol):
     def stance_foot(self) -> NDArray[np.float64]:
         """Stance foot position, world ``(n, d)`` [m]: what the robot's leg kinematics report."""
 
-    def advance(self, ticks: int, placement: NDArray[np.float64], sensor, on_tick=None) -> None:
+    def advance(
+        self,
+        ticks: int,
+        placement: NDArray[np.float64],
+        sensor: SensorChain,
+        on_tick: Callable[[int, NDArray[np.float64], NDArray[np.float64]], None] | None = None,
+    ) -> None:
         """Advance ``ticks`` ticks within the current step, ticking ``sensor`` every tick.
 
         ``placement`` ``(n, d)`` is the swing foot's current target (see the
@@ -118,7 +127,12 @@ class Backend(Protocol):
         velocity)`` with the true ``(d, n)`` state (for traces).
         """
 
-    def touchdown(self, placement: NDArray[np.float64], sensor, on_tick=None) -> NDArray[np.float64]:
+    def touchdown(
+        self,
+        placement: NDArray[np.float64],
+        sensor: SensorChain,
+        on_tick: Callable[[int, NDArray[np.float64], NDArray[np.float64]], None] | None = None,
+    ) -> NDArray[np.float64]:
         """Run the rest of the step, land the swing foot, and exchange support.
 
         Marks falls in ``status``. Returns the realized placement: new stance

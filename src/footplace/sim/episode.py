@@ -27,9 +27,11 @@ multiplies a measurement error (Φ(T − t) instead of Φ(T)).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import (
     ResourceLimits,
@@ -42,8 +44,11 @@ from footplace._validate import (
 from footplace.control import Policy, StepRecord, Touchdown
 from footplace.errors import ConfigError, FootplaceError
 from footplace.models import propagate
-from footplace.sensing.chain import position_rows, velocity_rows
+from footplace.sensing.chain import SensorChain, position_rows, velocity_rows
 from footplace.sim.backend import Backend, Status
+
+if TYPE_CHECKING:
+    import pandas
 
 __all__ = ["StepLog", "TickTrace", "run_episode"]
 
@@ -152,7 +157,7 @@ class StepLog:
             )
         return StepLog(**values)
 
-    def to_pandas(self):
+    def to_pandas(self) -> pandas.DataFrame:
         """The log as a long (tidy) pandas DataFrame: one row per step × walker × axis.
 
         Columns: ``step`` (0-based), ``walker``, ``axis`` (``"x"`` sagittal,
@@ -199,7 +204,7 @@ class StepLog:
         columns["heading"] = self.heading[index[0]]
         return pd.DataFrame(columns)
 
-    def with_ideal(self, placement_ideal) -> StepLog:
+    def with_ideal(self, placement_ideal: NDArray[np.float64] | None) -> StepLog:
         """A copy with :attr:`placement_ideal` set."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         values["placement_ideal"] = placement_ideal
@@ -219,7 +224,7 @@ _STEP_FIELDS = (
 )
 
 
-def require_pandas(what: str):
+def require_pandas(what: str) -> ModuleType:
     """The pandas module, or a :class:`~footplace.errors.FootplaceError` naming the extra that installs it."""
     try:
         import pandas
@@ -240,11 +245,11 @@ def _rotation(heading):
 def run_episode(
     backend: Backend,
     policy: Policy,
-    sensor,
+    sensor: SensorChain,
     steps: int,
-    target_velocity,
+    target_velocity: ArrayLike,
     *,
-    lost_records=None,
+    lost_records: ArrayLike | None = None,
     yaw_rate: float = 0.0,
     replan_period: float = 0.0,
     replan_lead: float = 0.0,

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import (
     DEFAULT_LIMITS,
+    ResourceLimits,
     check_gravity,
     check_step_exponent,
     finite,
@@ -42,7 +43,7 @@ from footplace._validate import (
 )
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY, propagate, relative_placement_for_velocity, time_constant
-from footplace.sensing.chain import position_rows
+from footplace.sensing.chain import SensorChain, position_rows
 from footplace.sensing.stages import empty_aligned
 from footplace.sim.backend import Status, TrueState
 
@@ -90,7 +91,7 @@ class LipWalker:
         initial_stance_side: ArrayLike = 1,
         pushes: dict | None = None,
         gravity: float = GRAVITY,
-        limits=None,
+        limits: ResourceLimits | None = None,
     ) -> None:
         self.n = positive_int("n", n, (limits or DEFAULT_LIMITS).walkers, "ResourceLimits.walkers")
         self.axes = positive_int("walker.axes", axes)
@@ -136,7 +137,7 @@ class LipWalker:
         return (self.name, self.axes, self.step_time, self.dt)
 
     # -- the backend protocol ------------------------------------------------
-    def reset(self, sensor) -> None:
+    def reset(self, sensor: SensorChain) -> None:
         n, d = self.n, self.axes
         # One (3, d, n) array holds the sensor input in blocks 0-1 ([position; velocity])
         # and the LIP state [ẋ; x − p*] in blocks 1-2: no copy between them per tick.
@@ -175,7 +176,13 @@ class LipWalker:
     def stance_foot(self) -> NDArray[np.float64]:
         return self._stance.T.copy()
 
-    def advance(self, ticks: int, placement, sensor, on_tick: Callable | None = None) -> None:
+    def advance(
+        self,
+        ticks: int,
+        placement: NDArray[np.float64],
+        sensor: SensorChain,
+        on_tick: Callable[[int, NDArray[np.float64], NDArray[np.float64]], None] | None = None,
+    ) -> None:
         """Advance ``ticks`` ticks of the current step (the LIP has no swing leg: ``placement`` is unused)."""
         if ticks < 0 or self._in_step + ticks > self.ticks_per_step:
             raise ConfigError(
@@ -202,7 +209,12 @@ class LipWalker:
             if on_tick is not None:
                 on_tick(self._tick, x, v)
 
-    def touchdown(self, placement, sensor, on_tick: Callable | None = None) -> NDArray[np.float64]:
+    def touchdown(
+        self,
+        placement: NDArray[np.float64],
+        sensor: SensorChain,
+        on_tick: Callable[[int, NDArray[np.float64], NDArray[np.float64]], None] | None = None,
+    ) -> NDArray[np.float64]:
         self.advance(self.ticks_per_step - self._in_step, placement, sensor, on_tick)
         d = self.axes
         x, stance = self._x, self._stance
@@ -224,11 +236,11 @@ class LipWalker:
         self._in_step = 0
         return realized.T.copy()
 
-    def freeze(self, walkers) -> None:
+    def freeze(self, walkers: NDArray[np.bool_]) -> None:
         self._freeze_stopped()
 
     # -- the oracle (optional per backend) -------------------------------------
-    def ideal_placement(self, velocity_final, target_velocity):
+    def ideal_placement(self, velocity_final: ArrayLike, target_velocity: ArrayLike) -> NDArray[np.float64]:
         """The LIP oracle: the placement reaching the next target exactly, eq. (9).
 
         From the true end velocity of step n and the true model (this walker's

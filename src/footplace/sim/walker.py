@@ -9,6 +9,7 @@ builds a one-axis :class:`~footplace.sim.LipWalker` and runs
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from footplace._validate import (
     DEFAULT_LIMITS,
@@ -46,17 +47,17 @@ class SagittalWalker:
 
     def __init__(
         self,
-        com_height=1.2,
-        step_time=0.5,
-        dt=0.001,
+        com_height: ArrayLike = 1.2,
+        step_time: float = 0.5,
+        dt: float = 0.001,
         *,
-        n=1,
-        sensor=None,
-        reach=1.0,
-        initial_com_rel_stance=0.0,
-        initial_velocity=0.0,
-        gravity=GRAVITY,
-    ):
+        n: int = 1,
+        sensor: SensorChain | None = None,
+        reach: float = 1.0,
+        initial_com_rel_stance: ArrayLike = 0.0,
+        initial_velocity: ArrayLike = 0.0,
+        gravity: float = GRAVITY,
+    ) -> None:
         self.n = positive_int("n", n, DEFAULT_LIMITS.walkers, "ResourceLimits.walkers")
         self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
         self.step_time = positive_number("walker.step_time", step_time)
@@ -77,7 +78,7 @@ class SagittalWalker:
             raise ConfigError("sensor.dt", self.sensor.dt, f"must equal walker.dt={self.dt}")
         self.t_c = self.backend().t_c
 
-    def backend(self, pushes=None) -> LipWalker:
+    def backend(self, pushes: dict[int, ArrayLike] | None = None) -> LipWalker:
         """The one-axis :class:`LipWalker` this walker runs (with ``pushes``)."""
         return LipWalker(
             self.com_height,
@@ -92,7 +93,14 @@ class SagittalWalker:
         )
 
     def run(
-        self, policy: Policy, steps, target_velocity=0.5, *, trace=False, lost_records=None, pushes=None
+        self,
+        policy: Policy,
+        steps: int,
+        target_velocity: ArrayLike = 0.5,
+        *,
+        trace: bool = False,
+        lost_records: ArrayLike | None = None,
+        pushes: dict[int, ArrayLike] | None = None,
     ) -> StepLog:
         """Walk ``steps`` steps under ``policy``.
 
@@ -115,7 +123,7 @@ class SagittalWalker:
         if pushes is not None:
             if not isinstance(pushes, dict):
                 raise ConfigError("pushes", type(pushes).__name__, "must be a dict {tick: velocity change}")
-            checked = {}
+            checked: dict[int, ArrayLike] = {}
             for tick, dv in pushes.items():
                 if isinstance(tick, (bool, np.bool_)) or not isinstance(tick, (int, np.integer)) or tick < 0:
                     raise ConfigError("pushes", tick, "keys must be ticks, integers >= 0")
