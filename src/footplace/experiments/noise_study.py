@@ -17,9 +17,6 @@ the end, at least the last 10 steps) and the fall rate.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +27,7 @@ from footplace.control import POLICIES
 from footplace.experiments.metrics import evaluate
 from footplace.experiments.runner import simulate
 from footplace.experiments.scenario import load_scenario
+from footplace.experiments.tables import write_table_files
 from footplace.sensing.estimators import ESTIMATORS
 
 __all__ = ["NoiseStudy", "run_noise_study", "NOISE_LEVELS"]
@@ -87,22 +85,7 @@ class NoiseStudy:
 
     def write(self, out_dir) -> list[Path]:
         """``noise.md``, ``noise.csv``, ``noise.json`` in ``out_dir``."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(self.rows[0]))
-        writer.writeheader()
-        writer.writerows(self.rows)
-        texts = {
-            "noise.md": self.to_markdown(),
-            "noise.csv": buffer.getvalue(),
-            "noise.json": json.dumps(list(self.rows), indent=2) + "\n",
-        }
-        paths = []
-        for name, text in texts.items():
-            (out / name).write_text(text)
-            paths.append(out / name)
-        return paths
+        return write_table_files(out_dir, "noise", list(self.rows), self.to_markdown())
 
 
 def _key(value):

@@ -9,9 +9,6 @@ step-width error.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +16,7 @@ from pathlib import Path
 from footplace.experiments.metrics import Metrics, evaluate
 from footplace.experiments.runner import simulate
 from footplace.experiments.scenario import Scenario, load_scenario
+from footplace.experiments.tables import write_table_files
 
 __all__ = ["CASES_3D", "Table3D", "run_table_3d"]
 
@@ -65,24 +63,7 @@ class Table3D:
 
     def write(self, out_dir) -> list[Path]:
         """Write ``table3d.md``, ``table3d.csv`` and ``table3d.json`` into ``out_dir``."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        rows = self.rows()
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-        files = {
-            "table3d.md": self.to_markdown(),
-            "table3d.csv": buffer.getvalue(),
-            "table3d.json": json.dumps(rows, indent=2) + "\n",
-        }
-        paths = []
-        for name, text in files.items():
-            path = out / name
-            path.write_text(text)
-            paths.append(path)
-        return paths
+        return write_table_files(out_dir, "table3d", self.rows(), self.to_markdown())
 
 
 def _fmt(value) -> str:
