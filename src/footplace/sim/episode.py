@@ -26,6 +26,8 @@ multiplies a measurement error (Φ(T − t) instead of Φ(T)).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass, fields
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -206,9 +208,7 @@ class StepLog:
 
     def with_ideal(self, placement_ideal: NDArray[np.float64] | None) -> StepLog:
         """A copy with :attr:`placement_ideal` set."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        values["placement_ideal"] = placement_ideal
-        return StepLog(**values)
+        return dataclasses.replace(self, placement_ideal=placement_ideal)
 
 
 _STEP_FIELDS = (
@@ -240,6 +240,16 @@ def _rotation(heading):
     """R(ψ) ``(2, 2)``: step-frame vectors to world (world = R · step)."""
     c, s = np.cos(heading), np.sin(heading)
     return np.array([[c, -s], [s, c]])
+
+
+def _to_step(values, rotation):
+    """World row vectors ``(n, 2)`` in the step frame of ``rotation`` (None: the world frame itself)."""
+    return values if rotation is None else values @ rotation
+
+
+def _to_world(values, rotation):
+    """Step-frame row vectors in world axes (the inverse of :func:`_to_step`)."""
+    return values if rotation is None else values @ rotation.T
 
 
 def run_episode(
@@ -288,7 +298,7 @@ def run_episode(
     steps = positive_int("walker.steps", steps)
     n, d = backend.n, backend.axes
     check_run_size(
-        limits if limits is not None else getattr(policy, "limits", None),
+        limits if limits is not None else policy.limits,
         walkers=n,
         axes=d,
         steps=steps,
@@ -312,7 +322,6 @@ def run_episode(
     alpha_log, beta_log = np.zeros((steps, n, d, 3)), np.zeros((steps, n, d, 3))
     status_log = np.zeros((steps, n), np.int8)
     clamp_log = np.zeros((steps, n), bool)
-    reports_clamp = hasattr(policy, "clamped")
     heading = yaw_rate * backend.step_time * np.arange(steps) if yaw_rate else np.zeros(steps)
     recorder = _TraceRecorder(backend, sensor, steps) if trace else None
 
@@ -322,34 +331,32 @@ def run_episode(
     pos_rows, vel_rows = position_rows(d), velocity_rows(d)
     turn = yaw_rate != 0.0
 
-    def measured(stance, psi):
-        """Measured COM relative to stance and velocity ``(n, d)``, in the frame of heading ψ."""
+    def measured(stance, rot):
+        """Measured COM relative to stance and velocity ``(n, d)``, in the step frame of ``rot``."""
         out = sensor.output
-        rel = out[pos_rows].T - stance
-        vel = out[vel_rows].T.copy()
-        if turn:
-            rot = _rotation(psi)  # world = R · step  ⇒  step = Rᵀ · world
-            rel, vel = rel @ rot, vel @ rot
-        return rel, vel
+        return _to_step(out[pos_rows].T - stance, rot), _to_step(out[vel_rows].T.copy(), rot)
+
+    turn_step = _rotation(yaw_rate * backend.step_time) if turn else None  # ω T, one touchdown
 
     stance = backend.stance_foot()
     if recorder is not None:
         recorder.record(0, stance)
     prev = None
-    began, _ = measured(stance, heading[0])
+    rot = _rotation(heading[0]) if turn else None  # world = R · step, per step; None: no turning
+    began, _ = measured(stance, rot)
     began = -began  # p̃ = −x̃_0 for the first step
     for step in range(steps):
-        psi = heading[step]
+        prev_rot, rot = rot, (_rotation(heading[step]) if turn else None)
         active = backend.status == Status.WALKING
         stance = backend.stance_foot()
         side = backend.stance_side.copy() if d > 1 else None
-        mx0, mv0 = measured(stance, psi)
+        mx0, mv0 = measured(stance, rot)
         if not active.all():  # a frozen walker's readings are meaningless: plan from rest
             mx0[~active] = 0.0
             mv0[~active] = 0.0
         if prev is not None:  # the record of step − 1, completed just now
             valid = active & ~lost[step - 1]
-            final = mv0 if not turn else measured(stance, heading[step - 1])[1]
+            final = mv0 if not turn else measured(stance, prev_rot)[1]
             if turn and not active.all():
                 final[~active] = 0.0
             policy.observe(StepRecord(prev[0], prev[1], final, prev[2], targets[step - 1], prev[3]), valid)
@@ -357,16 +364,14 @@ def run_episode(
         beta_log[step] = policy.beta
         plan_target = targets[step + 1]
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
-            plan_target = plan_target @ _rotation(heading[step] + yaw_rate * backend.step_time - psi).T
+            plan_target = plan_target @ turn_step.T
         placement = policy.plan(Touchdown(mx0, mv0, plan_target, side))
-        if reports_clamp:
-            clamp_log[step] = policy.clamped & active
+        clamp_log[step] = policy.clamped & active
         bad = active & ~np.isfinite(placement).all(axis=-1)
         placement = np.where((active & ~bad)[:, None], placement, 0.0)
         truth = backend.state()
-        to_step = _rotation(psi) if turn else None  # world row vectors · R = step-frame row vectors
-        log["com_rel_stance"][step] = truth.com_rel_stance @ to_step if turn else truth.com_rel_stance
-        log["velocity_initial"][step] = truth.velocity @ to_step if turn else truth.velocity
+        log["com_rel_stance"][step] = _to_step(truth.com_rel_stance, rot)
+        log["velocity_initial"][step] = _to_step(truth.velocity, rot)
         log["measured_com_rel_stance"][step] = mx0
         log["measured_velocity_initial"][step] = mv0
         log["stance_foot"][step] = stance
@@ -379,7 +384,7 @@ def run_episode(
             backend.freeze(bad)
 
         on_tick = None if recorder is None else recorder.on_tick(stance)
-        world = placement @ _rotation(psi).T if turn else placement
+        world = _to_world(placement, rot)
         if replan_ticks:
             world = _advance_replanning(
                 backend,
@@ -389,26 +394,24 @@ def run_episode(
                 world,
                 plan_target,
                 side,
-                stance,
-                psi,
-                turn,
+                functools.partial(measured, stance, rot),
+                rot,
                 on_tick,
-                clamp_log[step] if reports_clamp else None,
+                clamp_log[step],
             )
         realized = backend.touchdown(world, sensor, on_tick)
         if hasattr(sensor, "touchdown"):
             sensor.touchdown(backend.stance_foot())
         active = backend.status == Status.WALKING
         out = sensor.output
-        log["velocity_final"][step] = backend.velocity_end @ to_step if turn else backend.velocity_end
-        mvf = out[vel_rows].T
-        log["measured_velocity_final"][step] = mvf @ _rotation(psi) if turn else mvf
+        log["velocity_final"][step] = _to_step(backend.velocity_end, rot)
+        log["measured_velocity_final"][step] = _to_step(out[vel_rows].T, rot)
         log["placement"][step] = placement
-        log["placement_realized"][step] = realized @ _rotation(psi) if turn else realized
+        log["placement_realized"][step] = _to_step(realized, rot)
         status_log[step] = backend.status
         prev = (mx0, mv0, began, side)
         recorded = getattr(backend, "placement_recorded", None)  # a backend that records its own p̃
-        began = placement if recorded is None else (recorded @ _rotation(psi) if turn else recorded.copy())
+        began = placement if recorded is None else np.array(_to_step(recorded, rot))
     return StepLog(
         time_end=(np.arange(steps) + 1) * backend.step_time,
         target_velocity=np.array(targets[:-1]),
@@ -419,7 +422,7 @@ def run_episode(
         status=status_log,
         record_lost=np.array(lost),
         trace=None if recorder is None else recorder.result(),
-        placement_clamped=clamp_log if reports_clamp else None,
+        placement_clamped=clamp_log,
         **log,
     )
 
@@ -475,36 +478,27 @@ def _replan_ticks(backend, period, lead):
     return [b - a for a, b in zip([0, *marks[:-1]], marks, strict=True)]
 
 
-def _advance_replanning(
-    backend, policy, sensor, chunks, world, target, side, stance, psi, turn, on_tick, clamped=None
-):
+def _advance_replanning(backend, policy, sensor, chunks, world, target, side, measure, rot, on_tick, clamped):
     """Advance through the step in ``chunks``, re-planning after each from the fresher measurement.
 
-    ``clamped`` ``(n,)``, if given, gains (in place) every walker whose re-plan was clamped.
+    ``measure()`` gives the measured COM relative to stance and velocity in the
+    step frame; ``rot`` turns step-frame placements into world axes.
+    ``clamped`` ``(n,)`` gains (in place) every walker whose re-plan was clamped.
     """
-    d = backend.axes
-    pos_rows, vel_rows = position_rows(d), velocity_rows(d)
+    t_c = policy.t_c.reshape(backend.n, backend.axes)
     elapsed = 0
     for ticks in chunks:
         backend.advance(ticks, world, sensor, on_tick)
         elapsed += ticks
-        out = sensor.output
-        rel = out[pos_rows].T - stance
-        vel = out[vel_rows].T
-        if turn:
-            rot = _rotation(psi)
-            rel, vel = rel @ rot, vel @ rot
-        t_c = policy.t_c.reshape(backend.n, d)
+        rel, vel = measure()
         x0, v0 = propagate(rel, vel, -elapsed * backend.dt, t_c)  # Φ(−t): back to the step's start
         active = backend.status == Status.WALKING
         x0 = np.where(active[:, None], x0, 0.0)
         v0 = np.where(active[:, None], v0, 0.0)
         placement = policy.plan(Touchdown(x0, v0, target, side))
         fine = active & np.isfinite(placement).all(axis=-1)
-        if clamped is not None:
-            clamped |= policy.clamped & fine
-        new = placement @ _rotation(psi).T if turn else placement
-        world = np.where(fine[:, None], new, world)
+        clamped |= policy.clamped & fine
+        world = np.where(fine[:, None], _to_world(placement, rot), world)
     return world
 
 

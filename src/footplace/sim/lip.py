@@ -192,22 +192,23 @@ class LipWalker:
         lip_state, swapped = self._lip_state, self._swapped
         position, stance, x, v = self._position, self._stance, self._x, self._v
         signal, pushes, m = self._signal, self.pushes, self.ticks_per_step
+        tick, in_step = self._tick, self._in_step  # locals in the loop, stored back after it
         for _ in range(ticks):
-            dv = pushes.get(self._tick)
-            self._tick += 1
+            dv = pushes.get(tick)
+            tick += 1
             if dv is not None:
                 v += np.where(self.status == Status.WALKING, dv, 0.0)
-                remaining = (m - self._in_step) * self.dt
-                self._fall_check(self._leaves_reach(x, v, remaining))
+                self._fall_check(self._leaves_reach(x, v, (m - in_step) * self.dt))
                 self._freeze_stopped()
             np.multiply(cross, swapped, out=cross_terms)  # [c x; b ẋ]
             lip_state *= a
             lip_state += cross_terms
             np.add(stance, x, out=position)
             sensor.tick(signal)
-            self._in_step += 1
+            in_step += 1
             if on_tick is not None:
-                on_tick(self._tick, x, v)
+                on_tick(tick, x, v)
+        self._tick, self._in_step = tick, in_step
 
     def touchdown(
         self,

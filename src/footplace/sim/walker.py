@@ -12,13 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from footplace._validate import (
-    DEFAULT_LIMITS,
-    check_gravity,
     finite,
-    positive,
     positive_int,
-    positive_number,
-    whole_ratio,
 )
 from footplace.control import Policy
 from footplace.errors import ConfigError
@@ -58,39 +53,29 @@ class SagittalWalker:
         initial_velocity: ArrayLike = 0.0,
         gravity: float = GRAVITY,
     ) -> None:
-        self.n = positive_int("n", n, DEFAULT_LIMITS.walkers, "ResourceLimits.walkers")
-        self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
-        self.step_time = positive_number("walker.step_time", step_time)
-        self.dt = positive_number("walker.dt", dt)
-        self.ticks_per_step = whole_ratio(self.step_time, self.dt)
-        if self.ticks_per_step is None:
-            raise ConfigError("walker.dt", dt, f"must divide walker.step_time={step_time}")
-        self.reach = positive_number("walker.reach", reach)
-        self.initial_com_rel_stance = np.broadcast_to(
-            finite("walker.initial_com_rel_stance", initial_com_rel_stance), (self.n,)
+        self._arguments = dict(
+            com_height=com_height,
+            step_time=step_time,
+            dt=dt,
+            n=n,
+            reach=reach,
+            initial_com_rel_stance=initial_com_rel_stance,
+            initial_velocity=initial_velocity,
+            gravity=gravity,
         )
-        self.initial_velocity = np.broadcast_to(
-            finite("walker.initial_velocity", initial_velocity), (self.n,)
-        )
-        self.gravity = check_gravity("gravity", gravity)
+        walker = self.backend()  # validates every argument (the LipWalker's own checks)
+        self.n, self.com_height, self.t_c = walker.n, walker.com_height, walker.t_c
+        self.step_time, self.dt, self.ticks_per_step = walker.step_time, walker.dt, walker.ticks_per_step
+        self.reach, self.gravity = walker.reach, walker.gravity
+        self.initial_com_rel_stance = walker.initial_com_rel_stance[:, 0]
+        self.initial_velocity = walker.initial_velocity[:, 0]
         self.sensor = sensor if sensor is not None else SensorChain([], self.dt)
         if abs(self.sensor.dt - self.dt) > 1e-12:
             raise ConfigError("sensor.dt", self.sensor.dt, f"must equal walker.dt={self.dt}")
-        self.t_c = self.backend().t_c
 
     def backend(self, pushes: dict[int, ArrayLike] | None = None) -> LipWalker:
         """The one-axis :class:`LipWalker` this walker runs (with ``pushes``)."""
-        return LipWalker(
-            self.com_height,
-            self.step_time,
-            self.dt,
-            n=self.n,
-            reach=self.reach,
-            initial_com_rel_stance=self.initial_com_rel_stance,
-            initial_velocity=self.initial_velocity,
-            pushes=pushes,
-            gravity=self.gravity,
-        )
+        return LipWalker(pushes=pushes, **self._arguments)
 
     def run(
         self,
