@@ -282,13 +282,18 @@ def fake_reproduce(monkeypatch):
             return [Path(out) / "table3d.md"]
 
     class FakeFigure:
-        def savefig(self, path, **kwargs):
+        def write(self, path):
             Path(path).write_bytes(b"png")
+            return path
 
     monkeypatch.setattr(footplace.experiments, "run_table_one", lambda trace=False: FakeTable())
     monkeypatch.setattr(footplace.experiments, "run_table_3d", lambda: FakeTable3D())
     monkeypatch.setattr(footplace.plots, "write_figures", fake_figures)
-    monkeypatch.setattr(footplace.plots, "figure_table_3d", lambda table: FakeFigure())
+    monkeypatch.setattr(
+        footplace.plots,
+        "write_figure_3d",
+        lambda table, out, fmt="png": FakeFigure().write(Path(out) / "fig3d.png"),
+    )
     return state
 
 

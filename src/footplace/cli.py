@@ -91,6 +91,19 @@ class _OutputFolder:
     def _fail(self, reason: str) -> NoReturn:
         raise ConfigError(self.option, self.value, reason)
 
+    def write(self, write_files) -> list[Path]:
+        """Stage what ``write_files(stage)`` writes, then :meth:`commit` it; a failed write is a ConfigError.
+
+        ``write_files`` returns the paths it wrote inside the stage.
+        """
+        try:
+            staged = write_files(self.stage)
+        except OSError as exc:
+            raise ConfigError(
+                self.option, self.value, f"cannot write ({exc.strerror or exc}); nothing written"
+            ) from None
+        return self.commit(staged)
+
     def commit(self, staged) -> list[Path]:
         """Move the ``staged`` files (paths inside :attr:`stage`) into the target → final paths."""
         names = [Path(p).relative_to(self.stage) for p in staged]
@@ -156,22 +169,19 @@ def _reproduce(args) -> int:
     out = _OutputFolder("--out", args.out)  # before any work
     try:
         from footplace.experiments import run_table_3d, run_table_one
-        from footplace.plots import figure_table_3d, write_figures
+        from footplace.plots import write_figure_3d, write_figures
 
         start = time.perf_counter()
         table = run_table_one(trace=True)
         table3d = run_table_3d()
-        try:
-            staged = table.write(out.stage) + write_figures(table, out.stage, fmt=args.format)
-            staged += table3d.write(out.stage)
-            fig3d = out.stage / f"fig3d.{args.format}"
-            figure_table_3d(table3d).savefig(fig3d, dpi=120, format=args.format)
-            staged.append(fig3d)
-        except OSError as exc:
-            raise ConfigError(
-                "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
-            ) from None
-        files = out.commit(staged)
+        files = out.write(
+            lambda stage: (
+                table.write(stage)
+                + write_figures(table, stage, fmt=args.format)
+                + table3d.write(stage)
+                + [write_figure_3d(table3d, stage, fmt=args.format)]
+            )
+        )
     finally:
         out.discard()
     print("Table I reproduced (measured = what the robot's sensors report; true = ground truth):\n")
@@ -398,13 +408,7 @@ def _noise_study(args) -> int:
         print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, every controller × estimator, {seeds} seeds ...")
         start = time.perf_counter()
         study = run_noise_study(seeds=seeds)
-        try:
-            staged = study.write(out.stage)
-        except OSError as exc:
-            raise ConfigError(
-                "--out", args.out, f"cannot write ({exc.strerror or exc}); nothing written"
-            ) from None
-        files = out.commit(staged)
+        files = out.write(study.write)
     finally:
         out.discard()
     print(study.to_markdown())

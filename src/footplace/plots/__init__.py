@@ -8,6 +8,7 @@ from footplace.plots.figures import (
     figure_table_3d,
     figure_velocity_and_coefficients,
     step_errors,
+    write_figure_3d,
     write_figures,
 )
 from footplace.plots.style import FORMATS, ControllerStyle, controller_label, controller_style
@@ -22,6 +23,7 @@ __all__ = [
     "figure_coefficients",
     "figure_run",
     "figure_table_3d",
+    "write_figure_3d",
     "figure_velocity_and_coefficients",
     "step_errors",
     "write_figures",

@@ -502,3 +502,15 @@ def figure_table_3d(table) -> Figure:
     axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
     fig.suptitle("3D study: the paper's four cases on both axes, true (filled) and measured (hatched)")
     return fig
+
+
+def write_figure_3d(table, out_dir, fmt: str = "png") -> Path:
+    """Write :func:`figure_table_3d` as ``fig3d`` (``.png``, ``.svg`` or ``.pdf``) into ``out_dir``.
+
+    Raises:
+        ConfigError: ``fmt`` is not one of :data:`~footplace.plots.style.FORMATS`.
+    """
+    fmt = _check_format(fmt)
+    path = Path(out_dir) / f"fig3d.{fmt}"
+    figure_table_3d(table).savefig(path, dpi=DPI, format=fmt)
+    return path
