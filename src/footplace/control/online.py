@@ -119,7 +119,7 @@ class OnlineEstimationPolicy(Policy):
 
     def _prior_and_reg(self, reg_vel, reg_fp):
         """θ0 ``(n·d, 2, F)`` (α0, β0, and 0 for a side term) and diag(Q) ``(2, F)``."""
-        self.features = 4 if self.axes > 1 and getattr(self.options, "side_offset", False) else 3
+        self.features = 4 if self.axes > 1 and self.options.side_offset else 3
         prior = np.stack([self._alpha0, self._beta0], axis=1)  # (n·d, 2, 3)
         reg = np.array([reg_vel, reg_fp])  # (2, 3)
         if self.features == 4:

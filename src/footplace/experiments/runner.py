@@ -95,10 +95,7 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
     import json
 
     s = scenario
-    body = [
-        None if x is None else dataclasses.asdict(x)
-        for x in (getattr(s, "biped", None), getattr(s, "gait", None))
-    ]
+    body = [None if x is None else dataclasses.asdict(x) for x in (s.biped, s.gait)]
     return (
         s.walker.backend,
         s.walker.axes,
@@ -109,7 +106,7 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
         s.walker.yaw_rate,
         s.walker.replan_period,
         s.walker.replan_lead,
-        getattr(s.walker, "placement_record", "commanded"),
+        s.walker.placement_record,
         s.sensor.sample_time or s.walker.dt,
         s.robot.state_estimator,
         s.robot.kalman_acceleration_std,
