@@ -381,7 +381,9 @@ class Policy(ABC):
         self.carry = np.tile(np.array([1.0, -1.0 if self._mirrored else 1.0][: self.axes]), self.n)
         """c per folded entry: +1, or −1 on the mirrored lateral axis (see the module docstring)."""
         self._observations = 0
-        self.plan_side = np.zeros(self.batch)
+        self._no_side = np.zeros(self.batch)
+        self._no_side.flags.writeable = False
+        self.plan_side = self._no_side
         self.max_placement = robot.max_placement
         self.clamped = np.zeros(self.n, dtype=bool)
         try:
@@ -428,7 +430,7 @@ class Policy(ABC):
     def reset(self) -> None:
         """Forget everything learned; back to the state after construction."""
         self._observations = 0
-        self.plan_side = np.zeros(self.batch)
+        self.plan_side = self._no_side
         self.clamped = np.zeros(self.n, dtype=bool)
         self.forget()
 
@@ -614,9 +616,10 @@ class Policy(ABC):
 
     def _folded_side(self, side):
         """s_n per folded entry ``(n·d,)``: the stance side on the lateral axis (d = 2), else 0."""
+        if self.axes == 1 or side is None:
+            return self._no_side  # shared and read-only: nothing alternates
         folded = np.zeros((self.n, self.axes))
-        if self.axes > 1 and side is not None:
-            folded[:, 1] = side
+        folded[:, 1] = side
         return folded.reshape(self.batch)
 
     def _mirror(self, side):
