@@ -92,11 +92,23 @@ def test_kalman_beats_the_lowpass_at_realistic_noise_for_every_controller_family
         assert kalman < 0.8 * plain, method
 
 
-def test_every_controller_sees_the_same_estimator():
-    """The estimator is the robot's: the measurement a policy gets does not depend on the policy."""
-    a = simulate(case2("kalman", "walker.steps=20"), "lip")
-    b = simulate(case2("kalman", "walker.steps=20"), "online")
-    np.testing.assert_array_equal(a.measured_velocity_initial[0], b.measured_velocity_initial[0])
+def test_every_controller_gets_the_same_estimator_and_knowledge():
+    """The estimator is the robot's: the chain and what the policy is told do not depend on the policy."""
+    from footplace.control import POLICIES
+    from footplace.experiments import build_batch
+
+    scenario = case2("kalman", "walker.steps=20")
+    batches = {m: build_batch([scenario], m) for m in POLICIES}
+    reference = batches["lip"]
+    for method, batch in batches.items():
+        assert [type(s) for s in batch.sensor.stages] == [type(s) for s in reference.sensor.stages], method
+        np.testing.assert_array_equal(batch.sensor.stages[-1].gain, reference.sensor.stages[-1].gain)
+        for name in ("com_height", "step_time", "filter_time_constant", "filter_sample_time"):
+            np.testing.assert_array_equal(
+                getattr(batch.robot, name), getattr(reference.robot, name), err_msg=name
+            )
+    assert isinstance(reference.sensor.stages[-1], LipKalman)
+    assert float(reference.robot.filter_time_constant[0]) == 0.0  # the Kalman filter leaves no lag
 
 
 def test_estimator_is_checked():
