@@ -73,7 +73,7 @@ def walk(backend, sensor, steps, speed, chunk=5):
         for _ in range(backend.ticks_per_step // chunk - 1):
             backend.advance(chunk, placement, sensor)
             heights.append(backend._read()[0][:, 2].copy())
-            _, pitch, roll, _ = backend._attitude()
+            _, pitch, roll, _ = backend.robot.attitude()
             tilts.append(np.maximum(np.abs(pitch), np.abs(roll)))
         backend.touchdown(placement, sensor)
         reports.append(backend.last_touchdown)
@@ -206,7 +206,7 @@ def test_lip_about_the_contact_point_with_the_com_height_predicts_the_step():
     errors_com, errors_hip = [], []
     for step in range(4):
         start = backend.state()
-        hip_height = backend._read()[2][0, 0, 0, 0, 2]
+        hip_height = backend.robot.legs()[0, 0, 0, 0, 2]
         placement = lip_placement(backend, sensor, 0.3)
         backend.advance(backend.ticks_per_step - 1, placement, sensor)
         measured = backend.state().velocity

@@ -209,6 +209,7 @@ def _vector(values) -> str:
 _FALL_REASONS = {
     1: "the COM left the walker's reach (|COM − stance foot| > walker.reach = {reach:g} m)",
     2: "the controller returned a non-finite placement",
+    3: "the physics became unstable (MuJoCo reset the simulation)",
 }
 
 

@@ -63,6 +63,7 @@ STATUS = {
     Status.WALKING: "ok",
     Status.FALLEN: "fallen",
     Status.NONFINITE_PLACEMENT: "nonfinite",
+    Status.UNSTABLE: "unstable",
 }
 """Walker status code → the ``status`` column; a batch that raised gives ``"error"``."""
 
@@ -79,7 +80,7 @@ COLUMNS = (
     "sweep_value",  # the swept factor [SI], NaN if none
     "controller",  # the policy name
     "seed",  # walker seed (0 .. S-1)
-    "status",  # ok | fallen | nonfinite | error
+    "status",  # ok | fallen | nonfinite | unstable | error
     "error",  # the exception of a failed batch, "" otherwise
     "com_height",  # true COM height z [m]
     "step_time",  # step time T [s]

@@ -48,6 +48,8 @@ class Status(IntEnum):
     WALKING = 0
     FALLEN = 1
     NONFINITE_PLACEMENT = 2
+    UNSTABLE = 3
+    """The physics engine reset the simulation: its state blew up (MuJoCo's "Nan, Inf or huge value")."""
 
 
 @dataclass(frozen=True)

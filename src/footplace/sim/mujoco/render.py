@@ -135,14 +135,14 @@ class FrameRecorder:
         return np.array(self._qpos)
 
 
-def _frames(model, qpos, width, height):
+def _frames(model, qpos, width, height, track_body):
     """RGB frames ``(height, width, 3)`` of ``qpos`` rows, rendered offscreen; the GL context is freed."""
     import mujoco
 
     data = mujoco.MjData(model)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = model.body("torso").id
+    camera.trackbodyid = track_body
     camera.distance, camera.azimuth, camera.elevation = 2.6, 125.0, -10.0
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
@@ -195,7 +195,7 @@ def write_render(
             tmp_video, format="FFMPEG", fps=recorder.fps, codec="libx264", quality=7, macro_block_size=8
         )
         try:
-            for i, frame in enumerate(_frames(backend.layout.model, qpos, width, height)):
+            for i, frame in enumerate(_frames(backend.model, qpos, width, height, backend.robot.base_body)):
                 writer.append_data(frame)
                 if i in picks:
                     chosen.append(frame)

@@ -14,9 +14,12 @@ import math
 from dataclasses import dataclass, fields
 
 from footplace._validate import finite, non_negative, positive
-from footplace.errors import ConfigError
+from footplace.errors import ConfigError, UnknownNameError
 
-__all__ = ["BipedSpec", "GaitSpec", "PushSpec"]
+__all__ = ["ANKLE_MODES", "BipedSpec", "GaitSpec", "PushSpec"]
+
+ANKLE_MODES = ("passive", "stiff")
+"""A humanoid's stance ankle (``gait.ankle``): :class:`GaitSpec`."""
 
 
 def _check_positive(prefix: str, record: object, names: tuple[str, ...]) -> None:
@@ -166,6 +169,14 @@ class GaitSpec:
             extrapolated at their rates, u(t) = u_0 + u̇_0 (t − t_0).
             ``control_period`` = timestep runs it every tick, between
             ``mj_step1`` and ``mj_step2``.
+        foothold: how the swing foot tracks its foothold,
+            ``"predicted_com"`` (re-aimed at every update from the newest
+            measurement) or ``"world"`` (fixed in the world when planned, and
+            at each re-plan); :data:`footplace.sim.mujoco.gait.FOOTHOLDS`.
+        ankle: a humanoid's stance ankle, ``"passive"`` (no stiffness, a little
+            damping: the sole is the LIP's pivot) or ``"stiff"`` (held flat by
+            its servo, as in double support); the biped's point feet are
+            passive by construction and accept ``"passive"`` only.
     """
 
     com_height: float = 1.0
@@ -179,9 +190,18 @@ class GaitSpec:
     fall_height: float = 0.7
     fall_tilt: float = 0.7
     control_period: float = 0.005
+    foothold: str = "predicted_com"
+    ankle: str = "passive"
 
     def __post_init__(self) -> None:
-        _check_positive("gait", self, tuple(f.name for f in fields(self) if f.name != "landing_speed"))
+        from footplace.sim.mujoco.gait import FOOTHOLDS
+
+        if self.foothold not in FOOTHOLDS:
+            raise UnknownNameError("gait.foothold", self.foothold, FOOTHOLDS)
+        if self.ankle not in ANKLE_MODES:
+            raise UnknownNameError("gait.ankle", self.ankle, ANKLE_MODES)
+        numbers = tuple(f.name for f in fields(self) if f.name not in ("landing_speed", "foothold", "ankle"))
+        _check_positive("gait", self, numbers)
         non_negative("gait.landing_speed", self.landing_speed)
         if not self.touchdown_lead < self.contact_window:
             raise ConfigError(

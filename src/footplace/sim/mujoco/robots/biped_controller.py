@@ -13,8 +13,8 @@ target u, and its feed-forward force, for MuJoCo's servos to hold during
   pitch (θ the torso pitch, world y) and likewise about roll (3D); the
   reaction −τ on the torso is then −k_p θ − k_d θ̇ whatever the swing hip
   does (τ_swing its servo torque of the last tick).
-* Swing leg follows the foot trajectory of :class:`~footplace.sim.mujoco.GaitSpec`
-  by inverse kinematics of the roll-pitch-prismatic leg. In the torso frame
+* Swing leg follows the foot trajectory of :mod:`footplace.sim.mujoco.gait`
+  (the backend's target and rate) by inverse kinematics of the roll-pitch-prismatic leg. In the torso frame
   the foot relative to the hip is r = L (−sin p, cos p sin ρ, −cos p cos ρ)
   (p hip pitch, ρ hip roll, L = leg_length + knee), so
   L = |r|, p = atan2(−r_x, sqrt(r_y² + r_z²)), ρ = atan2(r_y, −r_z), and,
@@ -29,46 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["leg_ik", "min_jerk", "swing_height", "torso_attitude"]
-
-
-def min_jerk(phase):
-    """Min-jerk blend b(σ) = 10σ³ − 15σ⁴ + 6σ⁵ and db/dσ = 30σ²(1 − σ)², σ clipped to [0, 1].
-
-    Args:
-        phase: σ, a float or an array [–].
-    """
-    if isinstance(phase, float):
-        s = min(max(phase, 0.0), 1.0)
-    else:
-        s = np.clip(phase, 0.0, 1.0)
-    s2 = s * s
-    return s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - s) ** 2
-
-
-def swing_height(t, land_time, foot_radius, clearance, landing_speed):
-    """Swing-foot centre height and its rate, the vertical profile of :class:`GaitSpec` [m], [m/s].
-
-    z = r + h · 64σ³(1 − σ)³ + v T σ²(1 − σ), σ = t / T (T = ``land_time``),
-    so z(0) = z(1) = r, ż(0) = 0, ż(1) = −v; then z = r − v (t − T) for
-    t > T, bounded below by r − 0.02.
-
-    Args:
-        t: time since the step began [s], a float.
-        land_time: nominal contact time T [s].
-        foot_radius: r [m].
-        clearance: h [m].
-        landing_speed: v [m/s], the descent speed at σ = 1.
-    """
-    if t > land_time:
-        z = max(foot_radius - landing_speed * (t - land_time), foot_radius - 0.02)
-        return z, (-landing_speed if z > foot_radius - 0.02 else 0.0)
-    s = max(t / land_time, 0.0)
-    one = 1.0 - s
-    vt = landing_speed * land_time
-    z = foot_radius + clearance * 64.0 * (s * one) ** 3 + vt * s * s * one
-    dz = (clearance * 192.0 * (s * one) ** 2 * (1.0 - 2.0 * s) + vt * s * (2.0 - 3.0 * s)) / land_time
-    return z, dz
+__all__ = ["leg_ik", "torso_attitude"]
 
 
 def leg_ik(r, r_dot):

@@ -20,7 +20,8 @@ support exchange, the servo gains per simulation (stance or swing).
 Sensors (all position or velocity stage, so current after ``mj_step1``
 except ``touch``, which reads the contact forces of the last step):
 ``com`` = ``subtree_com`` of the torso, the root body (the whole-body COM),
-``com_vel`` its linear velocity (MuJoCo's ``mj_subtreeVel``), hip and foot
+``com_vel`` its linear velocity (MuJoCo's ``mj_subtreeVel``), ``angmom`` the
+angular momentum about it, hip and foot
 site positions and velocities, and a touch sensor around each foot.
 """
 
@@ -32,12 +33,11 @@ import numpy as np
 
 from footplace.errors import ConfigError
 from footplace.sim.mujoco._lazy import require_mujoco
+from footplace.sim.mujoco.robots.base import SIDES
 from footplace.sim.mujoco.spec import BipedSpec
 
 __all__ = ["BipedModel", "biped_mjcf", "compile_biped", "SIDES", "VARIANTS"]
 
-SIDES = ("left", "right")
-"""Leg order everywhere: index 0 left (y > 0), 1 right."""
 
 VARIANTS = ("planar", "3d")
 
@@ -129,6 +129,7 @@ def biped_mjcf(spec: BipedSpec, variant: str = "planar") -> str:
     sensors = [
         '    <subtreecom name="com" body="torso"/>\n',
         '    <subtreelinvel name="com_vel" body="torso"/>\n',
+        '    <subtreeangmom name="angmom" body="torso"/>\n',
     ]
     for kind in ("hip", "foot"):
         for side in SIDES:
