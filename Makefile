@@ -2,7 +2,7 @@
 # Each creates the local virtual environment .venv from scratch if it is missing
 # and installs from PyPI only what it needs:
 #   make reproduce  footplace itself (numpy, matplotlib)
-#   make test       footplace with the dev, benchmark, mujoco and docs extras
+#   make test       footplace with the dev, benchmark, mujoco, humanoid and docs extras
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -26,7 +26,7 @@ $(BASE_STAMP): pyproject.toml | $(PY)
 
 # Everything the tests and `make docs` use (a superset of the above).
 $(TEST_STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,docs]'
+	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,humanoid,docs]'
 	touch $@ $(BASE_STAMP)
 
 test: $(TEST_STAMP)
@@ -50,7 +50,7 @@ bench: $(TEST_STAMP)
 # that cover them (pyproject.toml [tool.mutmut]); mutmut works on a copy in ./mutants, one process
 # at a time. Slow (tens of minutes); `$(VENV)/bin/mutmut show NAME` prints one survivor's diff.
 $(VENV)/.installed-mutation: $(TEST_STAMP)
-	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,docs,mutation]'
+	$(PY) -m pip install --quiet -e '.[dev,benchmark,mujoco,humanoid,docs,mutation]'
 	touch $@
 
 mutation: $(VENV)/.installed-mutation

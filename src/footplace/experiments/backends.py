@@ -1,7 +1,7 @@
-"""The simulator of a batch of scenarios: the LIP walker or the MuJoCo biped.
+"""The simulator of a batch of scenarios: the LIP walker or a MuJoCo robot (the biped, a humanoid).
 
-:func:`build_backend` turns the ``[walker]`` (and, for the biped, ``[biped]``,
-``[gait]``, ``[push]``) tables of a batch of scenarios into one backend of
+:func:`build_backend` turns the ``[walker]`` (and, for MuJoCo, ``[biped]``
+or ``[humanoid]``, ``[gait]``, ``[push]``) tables of a batch of scenarios into one backend of
 :mod:`footplace.sim.backend`. Everything random about a walker comes from
 its own seed (:func:`footplace.experiments.runner.stream_seed`), never from
 its batch-mates:
@@ -142,11 +142,19 @@ def build_backend(
     from footplace.sim.mujoco import MujocoBackend
 
     biped = _same(scenarios, lambda s: s.biped, "biped")
+    humanoid = _same(scenarios, lambda s: s.humanoid, "humanoid")
     gait = _same(scenarios, lambda s: s.gait, "gait")
     record = _same(scenarios, lambda s: s.walker.placement_record, "walker.placement_record")
+    signal = _same(scenarios, lambda s: s.robot.velocity_signal, "robot.velocity_signal")
     force, times = force_pushes(scenarios, seeds, axes)
+    robot = None
+    if humanoid is not None:
+        from footplace.sim.mujoco.robots.humanoid import HumanoidRobot
+
+        robot = HumanoidRobot(humanoid)
     backend = MujocoBackend(
         n,
+        robot=robot,
         variant="3d" if axes == 2 else "planar",
         biped=biped,
         gait=gait,
@@ -154,6 +162,7 @@ def build_backend(
         initial_velocity=velocity,
         pushes=force,
         placement_record=record,
+        velocity_signal=signal,
         nthread=nthread,
     )
     return BuiltBackend(backend, times)

@@ -95,7 +95,7 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
     import json
 
     s = scenario
-    body = [None if x is None else dataclasses.asdict(x) for x in (s.biped, s.gait)]
+    body = [None if x is None else dataclasses.asdict(x) for x in (s.biped, s.gait, s.humanoid)]
     return (
         s.walker.backend,
         s.walker.axes,
@@ -110,6 +110,7 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
         s.sensor.sample_time or s.walker.dt,
         s.robot.state_estimator,
         s.robot.kalman_acceleration_std,
+        s.robot.velocity_signal,
         json.dumps(s.policy_options(method), sort_keys=True),
         json.dumps(body, sort_keys=True),
     )

@@ -37,6 +37,7 @@ import numpy as np
 from footplace._validate import check_step_exponent, finite, non_negative, positive, positive_int, whole_ratio
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
 from footplace.models import GRAVITY
+from footplace.sim.mujoco.robots.humanoid_spec import HumanoidSpec, load_humanoid_spec
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
@@ -85,6 +86,9 @@ MIN_SNR_DB = -100.0
 
 BACKENDS = ("lip", "mujoco")
 """Simulation backends a scenario can name in ``walker.backend``."""
+
+VELOCITY_SIGNALS = ("com", "alip")
+"""What ``robot.velocity_signal`` may name (:class:`RobotSpec`)."""
 
 
 @dataclass(frozen=True)
@@ -216,15 +220,25 @@ class RobotSpec:
             measured on Cases 2-4 and the push sweep at 40 dB, 10 seeds, a
             compromise between trusting the model — 0.03 is best with an exact
             model, Case 2 — and following a wrong one — Case 4 wants ≥ 0.1).
+        velocity_signal: the velocity the robot measures, ``"com"`` (its COM
+            velocity) or ``"alip"`` (its angular momentum about the stance
+            contact point divided by M z_c); noise, filter and estimator apply
+            to it, and every controller gets it. On the LIP walker (a point
+            mass at a constant height, L = M z_c ẋ) the two are the same
+            signal; on a MuJoCo robot they differ by the centroidal momentum
+            of its swinging legs and body (:mod:`footplace.sim.mujoco.backend`).
     """
 
     state_estimator: str = "lowpass"
     kalman_acceleration_std: float = 0.1
+    velocity_signal: str = "com"
 
     def __post_init__(self):
         estimators = ("lowpass", "lag_compensated", "kalman")
         if self.state_estimator not in estimators:
             raise UnknownNameError("robot.state_estimator", self.state_estimator, estimators)
+        if self.velocity_signal not in VELOCITY_SIGNALS:
+            raise UnknownNameError("robot.velocity_signal", self.velocity_signal, VELOCITY_SIGNALS)
         field = "robot.kalman_acceleration_std"
         positive(field, _num(field, self.kalman_acceleration_std))
 
@@ -366,10 +380,12 @@ _SECTIONS = {
     "sensor": SensorSpec,
     "command": CommandSpec,
     "disturbance": DisturbanceSpec,
-    "biped": BipedSpec,  # mujoco only, like gait and push
+    "biped": BipedSpec,  # mujoco only, like gait, push and humanoid
     "gait": GaitSpec,
     "push": PushSpec,
 }
+_HUMANOID = "humanoid"
+"""The humanoid section: ``robot = NAME_OR_FILE`` plus any :class:`HumanoidSpec` field to override."""
 
 
 @dataclass(frozen=True)
@@ -390,6 +406,12 @@ class Scenario:
             each: a file (or :meth:`from_dict` mapping) gives either, and its
             ``model.com_height`` defaults to it (a :class:`ModelSpec` built in
             code keeps its own 1.2 m default: pass the height).
+        humanoid: a humanoid robot (:class:`~footplace.sim.mujoco.robots.HumanoidSpec`)
+            instead of the biped; in a file, ``[humanoid] robot = "g1"`` (a
+            shipped spec or a spec file) and any spec field to override. Its
+            COM height, step time, step width and timestep fill the walker's
+            and the gait's where these are not given; the gait's controller
+            runs every physics step.
     """
 
     name: str = "scenario"
@@ -405,6 +427,7 @@ class Scenario:
     biped: BipedSpec | None = None
     gait: GaitSpec | None = None
     push: PushSpec | None = None
+    humanoid: HumanoidSpec | None = None
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
@@ -458,7 +481,7 @@ class Scenario:
         """Build and validate from a parsed TOML mapping; unknown keys raise."""
         if not isinstance(data, dict):
             raise ScenarioError(f"{source}: a scenario must be a table")
-        data = _mujoco_shared_values(data)
+        data = _mujoco_shared_values(data, source)
         top = {}
         for key, value in data.items():
             if key in _SECTIONS:
@@ -475,9 +498,11 @@ class Scenario:
                     raise ScenarioError(f"{source}: [{key}]: {exc}") from None
             elif key in ("name", "description", "seed", "policy"):
                 top[key] = value
+            elif key == _HUMANOID:
+                top[key] = _humanoid_from_table(value, source)
             else:
                 raise UnknownNameError(
-                    "key", key, sorted([*_SECTIONS, "name", "description", "seed", "policy"])
+                    "key", key, sorted([*_SECTIONS, _HUMANOID, "name", "description", "seed", "policy"])
                 )
         return cls(**top)
 
@@ -492,6 +517,10 @@ class Scenario:
     def to_dict(self) -> dict:
         """A TOML-ready mapping (round-trips through :meth:`from_dict`; unset fields omitted)."""
         data = dataclasses.asdict(self)
+        if data[_HUMANOID] is None:
+            del data[_HUMANOID]
+        else:
+            data[_HUMANOID] = {k: v for k, v in data[_HUMANOID].items() if k != "source" or v}
         for section in _SECTIONS:
             if data[section] is None:  # a mujoco-only section of another backend
                 del data[section]
@@ -515,10 +544,10 @@ class Scenario:
                 data.setdefault(parts[0], {})
             for part in parts[:-1]:
                 if part not in target or not isinstance(target[part], dict):
-                    raise UnknownNameError("key", key, _all_keys(self))
+                    raise UnknownNameError("key", key, _keys_near(key))
                 target = target[part]
             if key not in _all_keys(self):
-                raise UnknownNameError("key", key, _all_keys(self))
+                raise UnknownNameError("key", key, _keys_near(key))
             target[parts[-1]] = value
         return Scenario.from_dict(data, source="--set")
 
@@ -535,15 +564,54 @@ _MUJOCO_SHARED = (
 """Values a mujoco scenario states once: (section, key, section, key) pairs that must agree."""
 
 
-def _mujoco_shared_values(data: dict) -> dict:
-    """A mujoco scenario's mapping with the values the walker and the biped share filled in.
+_HUMANOID_SHARED = (
+    ("walker", "com_height", "com_height"),
+    ("walker", "step_time", "step_time"),
+    ("walker", "dt", "timestep"),
+    ("walker", "step_width", "step_width"),
+)
+"""A humanoid scenario's defaults from its robot spec: (section, key, spec field)."""
+
+HUMANOID_REACH = 0.5
+"""A humanoid scenario's default ``gait.reach`` [m] (the biped's 0.45 m is for its own legs)."""
+
+
+def _humanoid_from_table(table, source: str = "<dict>") -> HumanoidSpec:
+    """The ``[humanoid]`` table as a :class:`HumanoidSpec`: ``robot = NAME_OR_FILE`` plus overrides.
+
+    A table without ``robot`` is a whole spec. A relative spec path is taken
+    from the scenario file's folder.
+    """
+    if isinstance(table, HumanoidSpec):
+        return table
+    if not isinstance(table, dict):
+        raise ConfigError("humanoid", table, "must be a table")
+    table = dict(table)
+    robot = table.pop("robot", None)
+    if robot is None:
+        return HumanoidSpec.from_dict(table)
+    if not isinstance(robot, str) or not robot:
+        raise ConfigError(
+            "humanoid.robot", robot, "must be a shipped robot name (g1, t1) or a spec file path"
+        )
+    if robot.endswith(".toml") and not Path(robot).is_absolute() and source not in ("<dict>", "--set"):
+        robot = str(Path(source).parent / robot)
+    return load_humanoid_spec(robot, overrides=table)
+
+
+def _mujoco_shared_values(data: dict, source: str = "<dict>") -> dict:
+    """A mujoco scenario's mapping with the values the walker and the robot share filled in.
 
     ``walker.com_height`` is ``gait.com_height`` (the whole-body COM height
     the stance leg holds), ``walker.step_time`` is ``gait.step_time`` and
     ``walker.dt`` is ``biped.timestep``: whichever of a pair is given fills
-    the other, neither gives the biped's default. ``model.com_height``
-    defaults to the same COM height (the robot knows its gait). Other
-    backends' mappings are returned unchanged.
+    the other, neither gives the biped's default. With a ``[humanoid]``
+    section its robot spec gives these defaults instead (and
+    ``walker.step_width``), ``walker.dt`` is the spec's ``timestep``, the
+    gait's controller runs every physics step (``gait.control_period``) and
+    reaches :data:`HUMANOID_REACH`. ``model.com_height`` defaults to the same
+    COM height (the robot knows its gait). Other backends' mappings are
+    returned unchanged.
     """
     walker = data.get("walker")
     if not isinstance(walker, dict) or walker.get("backend") != "mujoco":
@@ -555,11 +623,37 @@ def _mujoco_shared_values(data: dict) -> dict:
         if not isinstance(value, dict):
             return data  # from_dict names the bad table
         tables[name] = dict(value)
-    defaults = {"gait": GaitSpec, "biped": BipedSpec}
-    for section, key, other, other_key in _MUJOCO_SHARED:
-        value = tables[section].get(key, tables[other].get(other_key, getattr(defaults[other], other_key)))
-        tables[section].setdefault(key, value)
-        tables[other].setdefault(other_key, value)
+    if _HUMANOID in data:
+        if "biped" in data:
+            raise ConfigError("biped", "[biped]", "a scenario walks a [humanoid] or the [biped], not both")
+        spec = _humanoid_from_table(data[_HUMANOID], source)
+        data[_HUMANOID] = spec
+        if tables["walker"].get("axes", 1) != 2:
+            raise ConfigError(
+                "walker.axes", tables["walker"].get("axes", 1), "a humanoid walks in 3D (walker.axes = 2)"
+            )
+        del tables["biped"]
+        for section, key, spec_key in _HUMANOID_SHARED:
+            tables[section].setdefault(key, getattr(spec, spec_key))
+        if tables["walker"]["dt"] != spec.timestep:
+            raise ConfigError(
+                "walker.dt",
+                tables["walker"]["dt"],
+                f"must equal humanoid.timestep={spec.timestep} (the robot's)",
+            )
+        gait = tables["gait"]
+        for key in ("com_height", "step_time"):
+            gait.setdefault(key, tables["walker"][key])
+        gait.setdefault("control_period", spec.timestep)
+        gait.setdefault("reach", HUMANOID_REACH)
+    else:
+        defaults = {"gait": GaitSpec, "biped": BipedSpec}
+        for section, key, other, other_key in _MUJOCO_SHARED:
+            value = tables[section].get(
+                key, tables[other].get(other_key, getattr(defaults[other], other_key))
+            )
+            tables[section].setdefault(key, value)
+            tables[other].setdefault(other_key, value)
     tables["model"].setdefault("com_height", tables["walker"]["com_height"])
     data.update(tables)
     return data
@@ -569,7 +663,7 @@ def _check_mujoco(scenario: Scenario) -> None:
     """The mujoco-only sections: present only with ``walker.backend = "mujoco"``, filled and consistent."""
     walker = scenario.walker
     if walker.backend != "mujoco":
-        for name in ("biped", "gait", "push"):
+        for name in ("biped", "gait", "push", _HUMANOID):
             if getattr(scenario, name) is not None:
                 raise ConfigError(
                     name, walker.backend, f"[{name}] needs walker.backend = 'mujoco', not {walker.backend!r}"
@@ -581,22 +675,39 @@ def _check_mujoco(scenario: Scenario) -> None:
                 "'realized' needs walker.backend = 'mujoco'",
             )
         return
-    for name, cls in (("biped", BipedSpec), ("gait", GaitSpec), ("push", PushSpec)):
+    for name, cls in (
+        ("biped", BipedSpec),
+        ("gait", GaitSpec),
+        ("push", PushSpec),
+        (_HUMANOID, HumanoidSpec),
+    ):
         value = getattr(scenario, name)
         if value is not None and not isinstance(value, cls):
             raise ConfigError(name, type(value).__name__, f"must be a {cls.__name__}")
-    if scenario.biped is None:
+    if scenario.humanoid is not None:
+        _check_humanoid(scenario)
+    elif scenario.biped is None:
         object.__setattr__(scenario, "biped", BipedSpec(timestep=walker.dt))
     if scenario.gait is None:
         gait = GaitSpec(com_height=walker.com_height, step_time=walker.step_time)
         object.__setattr__(scenario, "gait", gait)
-    for section, key, other, other_key in _MUJOCO_SHARED:
-        mine, theirs = getattr(getattr(scenario, section), key), getattr(getattr(scenario, other), other_key)
-        if mine != theirs:
-            raise ConfigError(
-                f"{other}.{other_key}", theirs, f"must equal {section}.{key}={mine} (the biped's own value)"
+    if scenario.humanoid is None:
+        for section, key, other, other_key in _MUJOCO_SHARED:
+            mine, theirs = (
+                getattr(getattr(scenario, section), key),
+                getattr(getattr(scenario, other), other_key),
             )
-    scenario.gait.check_fits(scenario.biped)
+            if mine != theirs:
+                raise ConfigError(
+                    f"{other}.{other_key}",
+                    theirs,
+                    f"must equal {section}.{key}={mine} (the biped's own value)",
+                )
+        scenario.gait.check_fits(scenario.biped)
+        if scenario.gait.ankle != "passive":
+            raise ConfigError(
+                "gait.ankle", scenario.gait.ankle, "the biped's sphere feet have no ankle: 'passive' only"
+            )
     if walker.initial_stance_side != 1:
         raise ConfigError(
             "walker.initial_stance_side", walker.initial_stance_side, "the biped starts on its left foot (1)"
@@ -614,10 +725,61 @@ def _check_mujoco(scenario: Scenario) -> None:
         raise ConfigError("push.direction", push.direction, "needs a 3D walker (walker.axes = 2)")
 
 
-def _all_keys(scenario: Scenario) -> list[str]:
+def _check_humanoid(scenario: Scenario) -> None:
+    """A humanoid scenario: 3D, its gait agreeing with the walker, the controller fast enough."""
+    walker, gait, spec = scenario.walker, scenario.gait, scenario.humanoid
+    if scenario.biped is not None:
+        raise ConfigError("biped", "[biped]", "a scenario walks a [humanoid] or the [biped], not both")
+    if walker.axes != 2:
+        raise ConfigError("walker.axes", walker.axes, "a humanoid walks in 3D (walker.axes = 2)")
+    if gait is None:
+        gait = GaitSpec(
+            com_height=walker.com_height,
+            step_time=walker.step_time,
+            control_period=walker.dt,
+            reach=HUMANOID_REACH,
+        )
+        object.__setattr__(scenario, "gait", gait)
+    for key in ("com_height", "step_time"):
+        if getattr(gait, key) != getattr(walker, key):
+            raise ConfigError(
+                f"gait.{key}", getattr(gait, key), f"must equal walker.{key}={getattr(walker, key)}"
+            )
+    if walker.dt != spec.timestep:
+        raise ConfigError(
+            "walker.dt", walker.dt, f"must equal humanoid.timestep={spec.timestep} (the robot's)"
+        )
+    if whole_ratio(gait.control_period, walker.dt) is None or gait.control_period > 4 * walker.dt + 1e-12:
+        raise ConfigError(
+            "gait.control_period",
+            gait.control_period,
+            f"must be 1 to 4 physics steps of humanoid.timestep={spec.timestep} (the whole-body controller)",
+        )
+
+
+def _keys_near(key: str) -> list[str]:
+    """The keys to offer for an unknown ``key``: its section's, or the sections and top-level keys."""
+    import difflib
+
+    keys = _all_keys(None)
+    sections = [*_SECTIONS, _HUMANOID]
+    section = key.split(".", 1)[0]
+    close = difflib.get_close_matches(section, sections, n=1)
+    if section not in sections and close:
+        section = close[0]
+    mine = [k for k in keys if k.startswith(f"{section}.")]
+    if mine:
+        return mine
+    return ["name", "description", "seed", *(f"{name}.…" for name in (*_SECTIONS, _HUMANOID, "policy"))]
+
+
+def _all_keys(scenario: Scenario | None) -> list[str]:
     keys = ["name", "description", "seed"]
     for section in _SECTIONS:
         keys += [f"{section}.{f.name}" for f in fields(_SECTIONS[section])]
+    keys += [f"{_HUMANOID}.robot"] + [
+        f"{_HUMANOID}.{name}" for name in HumanoidSpec.field_names() if name != "source"
+    ]
     return keys + ["policy.METHOD.OPTION"]
 
 

@@ -396,18 +396,25 @@ class MujocoBackend:
         if self.velocity_signal == "com":
             vel = comv[..., :d]
         else:
-            cols = self._feet_cols[self._stance, 0]  # (n, 3): the stance foot's tracked point
-            ticks = np.arange(sd.shape[1])[None, :, None]
-            point = self._contact_point(
-                sd[self._arange[:, None, None], ticks, cols[:, None, :]]
-            )  # (n, ticks, 3)
-            vel = self._velocity(sd, com, comv, point)
+            vel = self._velocity(sd, com, comv, self._pivot(sd))
         sig = np.concatenate([com[..., :d], vel], axis=2)
         sig = np.ascontiguousarray(sig.transpose(1, 2, 0))  # (ticks, 2d, n)
         if self._frozen.any():
             sig[:, d:, self._frozen] = 0.0
             sig[:, :d, self._frozen] = self._frozen_com[self._frozen, :d].T
         return sig
+
+    def _pivot(self, sd):
+        """The point the momentum is taken about, ``(n, ticks, 3)``, from ``(n, ticks, nsd)`` sensordata.
+
+        The stance foot's contact point; once the swing foot has touched down,
+        its contact point (the next step's pivot: L about it is what carries
+        over the exchange).
+        """
+        leg = np.where(self._landed, 1 - self._stance, self._stance)
+        cols = self._feet_cols[leg, 0]  # (n, 3): that foot's tracked point
+        ticks = np.arange(sd.shape[1])[None, :, None]
+        return self._contact_point(sd[self._arange[:, None, None], ticks, cols[:, None, :]])
 
     @staticmethod
     def _contact_point(foot):
@@ -463,7 +470,7 @@ class MujocoBackend:
         com, comv, feet, _ = self._read()
         d = self.axes
         point = self._contact_point(feet[self._arange, self._stance, 0])
-        vel = self._velocity(self._sensordata, com, comv, point)
+        vel = self._velocity(self._sensordata, com, comv, self._pivot(self._sensordata[:, None])[:, 0])
         com = np.where(self._frozen[:, None], self._frozen_com, com)
         vel = np.where(self._frozen[:, None], 0.0, vel)
         return TrueState(com[:, :d] - point[:, :d], vel, point[:, :d], self.stance_side.copy())
@@ -598,10 +605,11 @@ class MujocoBackend:
         d, ar = self.axes, self._arange
         frozen = self._frozen[:, None]
         states = []
+        pivots = self._pivot(records)
         for j in range(records.shape[1]):
             com, comv, feet, _ = self._read(records[:, j])
             point = self._contact_point(feet[ar, self._stance, 0])
-            vel = self._velocity(records[:, j], com, comv, point)
+            vel = self._velocity(records[:, j], com, comv, pivots[:, j])
             com = np.where(frozen, self._frozen_com[:, :d], com[:, :d])
             vel = np.where(frozen, 0.0, vel)
             states.append(((com - point[:, :d]).T, vel.T))
@@ -706,9 +714,9 @@ class MujocoBackend:
         com, comv, feet, _ = self._read()
         d, ar = self.axes, self._arange
         sw = 1 - self._stance
-        point = self._contact_point(feet[ar, self._stance, 0])
+        pivot = self._pivot(self._sensordata[:, None])[:, 0]
         self.velocity_end = np.where(
-            self._frozen[:, None], 0.0, self._velocity(self._sensordata, com, comv, point)
+            self._frozen[:, None], 0.0, self._velocity(self._sensordata, com, comv, pivot)
         )
         new_stance = self._contact_point(feet[ar, sw, 0])[:, :d]
         walking = self.status == Status.WALKING

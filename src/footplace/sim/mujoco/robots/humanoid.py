@@ -1,0 +1,600 @@
+"""A spec-driven MJCF humanoid as a :class:`~footplace.sim.mujoco.robots.Robot`: whole-body control in numpy.
+
+The model is the spec's MJCF (:class:`HumanoidSpec`) with what the backend
+reads added through ``mujoco.MjSpec``: a sole site under each ankle (the
+tracked foot point; its floor projection is the LIP pivot), a touch sensor
+box around each sole, and the whole-body COM, COM velocity and angular
+momentum sensors. Every actuator becomes a joint-space PD with feed-forward,
+force = u − k_p q − k_d q̇ with u = k_p q* + k_d q̇* + τ_ff (MuJoCo integrates
+the damping implicitly), the gains per simulation so that each leg switches
+between stance and swing.
+
+The controller, every update, vectorised over the n robots (legs found
+from the spec's joint names; the chain from each foot up to the legs'
+common ancestor, the "leg root", a pelvis), with J the world Jacobian of the
+sole point over the leg's six hinges as if the leg root stood still,
+J_j = [a_j × (s − o_j); a_j] (a_j, o_j the joint's axis and anchor):
+
+* **Swing leg**: the sole follows the backend's target f(t) with the foot flat
+  (its yaw the heading): one damped least-squares step
+  Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ [f − s; e_R], q* = q + Δq, and the rate
+  q̇* = Jᵀ (J Jᵀ + λ² I)⁻¹ [ḟ − v_r − ω_r × (s − x_r); −ω_r] relative to the
+  leg root's motion (v_r, ω_r).
+* **Stance leg**: the foot stays where it landed and the leg root goes
+  upright, at the height that holds the COM at z_c: the wanted root pose
+  (x_r + (z_c − z) ẑ, upright) seen from the current root gives the foot a
+  target in the root's frame, s* = x_r + R_r (s_0 − x_r*), and the same
+  DLS step moves the leg to it; the rate moves the root at its horizontal
+  velocity, not vertically, without turning.
+* **Stance ankle** (``gait.ankle``): ``"passive"``, no stiffness and
+  ``ankle_kd`` damping, so the centre of pressure stays under the ankle and
+  the sole point is the LIP's pivot; or ``"stiff"`` (``stiff_ankle_kp``).
+* **Feed-forward**: MuJoCo's bias forces (``qfrc_bias``: gravity and
+  Coriolis), minus, on the stance leg, the weight carried through the sole:
+  τ_ff = b − J_sᵀ F with F = M g (c − s) / (c_z − s_z), the LIP's ground
+  force through the COM; clamped to the model's torque limits (and the
+  spec's). The rest of the body (waist, arms, head) holds its start pose.
+
+The start (:meth:`HumanoidRobot.reset`): the spec's start pose with bent
+knees, the legs solved for flat feet ``step_width`` apart, set on the floor;
+then ``settle_time`` in double support (stiff ankles, both feet carrying
+the weight) lowering the COM to z_c, and ``shift_time`` moving it to its
+initial offset over the left foot with its initial velocity. Then the right
+foot lifts: step 0 begins.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplace.errors import ConfigError
+from footplace.sim.mujoco._lazy import require_mujoco
+from footplace.sim.mujoco.gait import min_jerk
+from footplace.sim.mujoco.robots.base import SENSORS, SIDES, BatchViews, Robot
+from footplace.sim.mujoco.robots.humanoid_spec import HumanoidSpec
+from footplace.sim.mujoco.spec import GaitSpec
+
+__all__ = ["HumanoidRobot", "compile_humanoid"]
+
+_DLS = 1e-6  # damping λ² of the least-squares steps [m²]
+_TOUCH_MARGIN = 0.006  # the touch box reaches this far beyond the sole's collision geoms [m]
+
+
+def _cross(a, b):
+    """a × b over the last axis (broadcasting), without np.cross's overhead."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def _rotation_error(r_des, r):
+    """Small-angle rotation vector taking ``r`` to ``r_des`` in the world frame, vee(skew(R_d Rᵀ)).
+
+    ``(..., 3, 3)`` each → ``(..., 3)``; exact in direction, sin θ in magnitude.
+    """
+    m = r_des @ np.swapaxes(r, -1, -2)
+    return 0.5 * np.stack(
+        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1
+    )
+
+
+def _dls(jac, error):
+    """Damped least squares Jᵀ (J Jᵀ + λ² I)⁻¹ e for stacked ``(..., 6, 6)`` J and ``(..., k, 6)`` errors.
+
+    Returns ``(..., k, 6)`` joint steps (one per error row set).
+    """
+    a = jac @ np.swapaxes(jac, -1, -2)
+    a = a + _DLS * np.eye(6)
+    return np.swapaxes(np.linalg.solve(a, np.swapaxes(error, -1, -2)), -1, -2) @ jac
+
+
+class _Layout:
+    """Where the humanoid's pieces live in the compiled model (indices only)."""
+
+    def __init__(self, model, spec: HumanoidSpec, feet, leg_root, base):
+        self.feet = np.array(feet)  # (2,) foot body ids
+        self.leg_root = leg_root
+        self.base = base
+        self.leg_joints = np.array(
+            [[model.joint(j).id for j in spec.left_leg], [model.joint(j).id for j in spec.right_leg]]
+        )  # (2, 6)
+        self.leg_dofs = model.jnt_dofadr[self.leg_joints]
+        self.leg_qpos = model.jnt_qposadr[self.leg_joints]
+        joint_of = model.actuator_trnid[:, 0]
+        act_of_joint = {int(j): a for a, j in enumerate(joint_of)}
+        self.leg_actuators = np.array([[act_of_joint[int(j)] for j in leg] for leg in self.leg_joints])
+        self.actuator_dof = model.jnt_dofadr[joint_of]
+        self.actuator_qpos = model.jnt_qposadr[joint_of]
+        self.sole_sites = np.array([model.site(f"fp_sole_{s}").id for s in SIDES])
+
+
+def _chain(model, body, stop):
+    """Bodies from ``body`` up to (not including) ``stop``, foot first."""
+    out = []
+    while body != stop:
+        if body == 0:
+            return None
+        out.append(body)
+        body = int(model.body_parentid[body])
+    return out
+
+
+def _ancestors(model, body):
+    out = []
+    while body != 0:
+        out.append(body)
+        body = int(model.body_parentid[body])
+    return out
+
+
+def _check_names(model, spec: HumanoidSpec):
+    """The spec's names against the model; returns (foot bodies, leg root, base body) ids."""
+    import mujoco
+
+    def known(kind, field, name, count):
+        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+        if name not in names:
+            from footplace.errors import UnknownNameError
+
+            raise UnknownNameError(field, name, [n for n in names if n])
+
+    known(mujoco.mjtObj.mjOBJ_BODY, "humanoid.base", spec.base, model.nbody)
+    base = model.body(spec.base).id
+    joint = model.body_jntadr[base]
+    if model.body_jntnum[base] < 1 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
+        raise ConfigError("humanoid.base", spec.base, "must be the body with the model's free joint")
+    feet = []
+    for side, leg in zip(SIDES, (spec.left_leg, spec.right_leg), strict=True):
+        for i, name in enumerate(leg):
+            known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.{side}_leg[{i}]", name, model.njnt)
+            if model.jnt_type[model.joint(name).id] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ConfigError(f"humanoid.{side}_leg[{i}]", name, "must be a hinge joint")
+            if not any(model.actuator_trnid[a, 0] == model.joint(name).id for a in range(model.nu)):
+                raise ConfigError(f"humanoid.{side}_leg[{i}]", name, "has no actuator in the model")
+        feet.append(int(model.jnt_bodyid[model.joint(leg[-1]).id]))
+    common = [b for b in _ancestors(model, feet[0]) if b in _ancestors(model, feet[1])]
+    if not common:
+        raise ConfigError("humanoid.left_leg", list(spec.left_leg), "the two legs share no body")
+    root = common[0]
+    for side, leg, foot in zip(SIDES, (spec.left_leg, spec.right_leg), feet, strict=True):
+        hinges = []
+        for b in reversed(_chain(model, foot, root)):
+            for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+                hinges.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j))
+        if len(hinges) != 6:
+            raise ConfigError(
+                f"humanoid.{side}_leg",
+                list(leg),
+                f"the chain from the foot to {model.body(root).name!r} has {len(hinges)} joints "
+                f"({', '.join(hinges)}); footplace walks legs of 6 (3 hip, knee, 2 ankle)",
+            )
+        if tuple(hinges) != tuple(leg):
+            raise ConfigError(
+                f"humanoid.{side}_leg",
+                list(leg),
+                f"must be the chain from the hip to the foot, in order: {hinges}",
+            )
+    for name in spec.start:
+        known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.start.{name}", name, model.njnt)
+    for name in spec.torque_limits:
+        known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.torque_limits.{name}", name, model.njnt)
+    return feet, root, base
+
+
+def compile_humanoid(spec: HumanoidSpec):
+    """The spec's model with footplace's sites and sensors, compiled; names checked first.
+
+    Returns ``(model, layout)``.
+
+    Raises:
+        ConfigError: (``humanoid.FIELD``) a name the model lacks, a leg that is
+            not a 6-hinge chain, a model that does not load.
+    """
+    mujoco = require_mujoco()
+    path = spec.model_path()
+    try:
+        mjspec = mujoco.MjSpec.from_file(str(path))
+        plain = mjspec.compile()
+    except Exception as exc:  # MuJoCo's parser and compiler raise plain exceptions with a message
+        reason = " ".join(str(exc).split())[:300]
+        raise ConfigError("humanoid.model", spec.model, f"does not load: {reason}") from None
+    feet, root, base = _check_names(plain, spec)
+    data = mujoco.MjData(plain)
+    mujoco.mj_kinematics(plain, data)
+    for side, foot in zip(SIDES, feet, strict=True):
+        body = mjspec.body(plain.body(foot).name)
+        body.add_site(name=f"fp_sole_{side}", pos=list(spec.sole), size=[0.01, 0.01, 0.01])
+        low, high = _sole_box(plain, data, foot)
+        centre, half = (low + high) / 2, (high - low) / 2 + _TOUCH_MARGIN
+        body.add_site(
+            name=f"fp_touch_{side}", pos=centre.tolist(), size=half.tolist(), type=mujoco.mjtGeom.mjGEOM_BOX
+        )
+    base_name = plain.body(base).name
+    sensors = [
+        ("com", mujoco.mjtSensor.mjSENS_SUBTREECOM, mujoco.mjtObj.mjOBJ_BODY, base_name),
+        ("com_vel", mujoco.mjtSensor.mjSENS_SUBTREELINVEL, mujoco.mjtObj.mjOBJ_BODY, base_name),
+        ("angmom", mujoco.mjtSensor.mjSENS_SUBTREEANGMOM, mujoco.mjtObj.mjOBJ_BODY, base_name),
+    ]
+    for side in SIDES:
+        sensors += [
+            (
+                f"foot_pos_{side}",
+                mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                mujoco.mjtObj.mjOBJ_SITE,
+                f"fp_sole_{side}",
+            ),
+            (
+                f"foot_vel_{side}",
+                mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+                mujoco.mjtObj.mjOBJ_SITE,
+                f"fp_sole_{side}",
+            ),
+            (f"touch_{side}", mujoco.mjtSensor.mjSENS_TOUCH, mujoco.mjtObj.mjOBJ_SITE, f"fp_touch_{side}"),
+        ]
+    root_name = plain.body(root).name
+    sensors += [
+        ("root_vel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, mujoco.mjtObj.mjOBJ_BODY, root_name),
+        ("root_angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL, mujoco.mjtObj.mjOBJ_BODY, root_name),
+    ]
+    for name, kind, objtype, objname in sensors:
+        mjspec.add_sensor(name=f"fp_{name}", type=kind, objtype=objtype, objname=objname)
+    model = mjspec.compile()
+    model.opt.timestep = spec.timestep
+    return model, _Layout(model, spec, feet, root, base)
+
+
+def _sole_box(model, data, foot):
+    """Bounds ``(low, high)`` (3,) of the foot body's colliding geoms in its own frame [m]."""
+    rot, origin = data.xmat[foot].reshape(3, 3), data.xpos[foot]
+    corners = []
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != foot or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
+            continue
+        aabb = model.geom_aabb[g]  # centre (3) and half sizes (3) in the geom's frame
+        geom_rot, geom_pos = data.geom_xmat[g].reshape(3, 3), data.geom_xpos[g]
+        for signs in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).T.reshape(-1, 3):
+            local = aabb[:3] + signs * aabb[3:]
+            world = geom_pos + geom_rot @ local
+            corners.append(rot.T @ (world - origin))
+    if not corners:
+        raise ConfigError("humanoid.sole", model.body(foot).name, "the foot body has no colliding geom")
+    corners = np.array(corners)
+    return corners.min(axis=0), corners.max(axis=0)
+
+
+class HumanoidRobot(Robot):
+    """A humanoid of a :class:`HumanoidSpec`, walking in 3D (d = 2).
+
+    Args:
+        spec: the robot spec.
+
+    Attributes (besides :class:`Robot`'s):
+        spec: the spec.
+        layout: joint, actuator and site indices.
+    """
+
+    def __init__(self, spec: HumanoidSpec):
+        if not isinstance(spec, HumanoidSpec):
+            raise ConfigError("humanoid", type(spec).__name__, "must be a HumanoidSpec")
+        self.spec = spec
+        self.model, self.layout = compile_humanoid(spec)
+        model = self.model
+        self.name = f"humanoid-{spec.name}"
+        self.axes = 2
+        self.dt = float(spec.timestep)
+        self.gravity = float(-model.opt.gravity[2])
+        if not self.gravity > 0:
+            raise ConfigError("humanoid.model", spec.model, "needs gravity along −z")
+        self.mass = float(np.sum(model.body_mass))
+        self.foot_height = 0.0
+        self.base_body = self.layout.base
+        self.sensor = {}
+        for i in range(model.nsensor):
+            s = model.sensor(i)
+            if s.name.startswith("fp_"):
+                self.sensor[s.name[3:]] = slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+        missing = [s for s in SENSORS if s not in self.sensor]
+        if missing:  # pragma: no cover - compile_humanoid adds them all
+            raise ConfigError("humanoid", spec.name, f"model lacks sensors {missing}")
+        lay = self.layout
+        joint_of = model.actuator_trnid[:, 0]
+        # the model's own gains hold the upper body; the legs' are the spec's (set per role)
+        self._kp_model = -model.actuator_biasprm[:, 1].copy()
+        self._kd_model = -model.actuator_biasprm[:, 2].copy()
+        no_servo = model.actuator_biastype != 1  # not a position servo: hold with the stance gains
+        self._kp_model[no_servo], self._kd_model[no_servo] = spec.stance_kp, spec.stance_kd
+        limit = np.where(model.jnt_actfrclimited[joint_of], model.jnt_actfrcrange[joint_of, 1], np.inf)
+        forcelimit = np.where(model.actuator_forcelimited, model.actuator_forcerange[:, 1], np.inf)
+        limit = np.minimum(limit, forcelimit)
+        for name, value in spec.torque_limits.items():
+            limit[joint_of == model.joint(name).id] = np.minimum(
+                limit[joint_of == model.joint(name).id], value
+            )
+        self._torque_limit = limit  # (nu,) [N·m]
+        model.actuator_gaintype[:] = 0  # fixed gain
+        model.actuator_gainprm[:, :] = 0.0
+        model.actuator_gainprm[:, 0] = 1.0
+        model.actuator_biastype[:] = 1  # affine: force = u + b1 q + b2 q̇
+        model.actuator_biasprm[:, :] = 0.0
+        model.actuator_biasprm[:, 1] = -self._kp_model
+        model.actuator_biasprm[:, 2] = -self._kd_model
+        model.actuator_ctrllimited[:] = 0
+        model.actuator_forcelimited[:] = 0  # the joint's actuatorfrcrange still clamps
+        self._upper = np.setdiff1d(np.arange(model.nu), lay.leg_actuators.ravel())
+        self._hold = None
+
+    @property
+    def key(self) -> tuple:
+        return ("humanoid", self.spec)
+
+    def check_gait(self, gait: GaitSpec) -> None:
+        if gait.control_period > 4 * self.dt + 1e-12:
+            raise ConfigError(
+                "gait.control_period",
+                gait.control_period,
+                f"must be at most 4 physics steps ({4 * self.dt:g} s) for the whole-body controller",
+            )
+
+    # ------------------------------------------------------------------ setup
+    def attach(self, views: BatchViews, gait: GaitSpec) -> None:
+        self.views, self.gait = views, gait
+        b = views.batch
+        self.n = n = views.qpos.shape[0]
+        self._ar = np.arange(n)
+        self._xanchor, self._xaxis = b.bind("xanchor"), b.bind("xaxis")
+        self._xpos, self._xmat = b.bind("xpos"), b.bind("xmat")
+        self._site_xpos, self._site_xmat = b.bind("site_xpos"), b.bind("site_xmat")
+        self._qfrc_bias = b.bind("qfrc_bias")
+        self._bias = b.expand("actuator_biasprm")
+        s = self.spec
+        ankle = 0.0 if gait.ankle == "passive" else s.stiff_ankle_kp
+        # leg gains per role (0 stance, 1 swing), joints hip ×3, knee, ankle ×2
+        self._role_kp = np.array([[s.stance_kp] * 4 + [ankle] * 2, [s.swing_kp] * 6])
+        self._role_kd = np.array([[s.stance_kd] * 4 + [s.ankle_kd] * 2, [s.swing_kd] * 6])
+        self._kp = np.tile(self._kp_model, (n, 1))
+        self._kd = np.tile(self._kd_model, (n, 1))
+        self._passive = gait.ankle == "passive"
+        self._planted = np.zeros((n, 2, 3))  # where each foot stands (its sole point on the floor) [m]
+        self._stance = np.zeros(n, np.intp)
+
+    # ------------------------------------------------------------------ protocol
+    def set_roles(self, stance, which) -> None:
+        lay = self.layout
+        rows = np.flatnonzero(which)
+        if rows.size == 0:
+            return
+        for role, legs in ((0, stance), (1, 1 - stance)):
+            ids = lay.leg_actuators[legs[rows]]  # (m, 6)
+            self._kp[rows[:, None], ids] = self._role_kp[role]
+            self._kd[rows[:, None], ids] = self._role_kd[role]
+        self._write_gains(rows)
+
+    def _write_gains(self, rows=None):
+        rows = slice(None) if rows is None else rows
+        self._bias[rows, :, 1] = -self._kp[rows]
+        self._bias[rows, :, 2] = -self._kd[rows]
+
+    def begin_step(self, stance) -> None:
+        self._stance = np.asarray(stance, np.intp).copy()
+        sole = self._site_xpos[self._ar, self.layout.sole_sites[self._stance]]
+        self._planted[self._ar, self._stance] = sole
+        self._planted[self._ar, self._stance, 2] = 0.0
+
+    def upright(self, fall_tilt: float) -> NDArray[np.bool_]:
+        quat = self._xmat[:, self.layout.base]  # (n, 9): R₂₂ = cos(tilt)
+        return quat[:, 8] >= math.cos(fall_tilt)
+
+    def controls(self, stance, target, target_rate):
+        """Actuator commands u and rates k_p q̇* for walking: the module docstring."""
+        u = self._walk_controls(stance, target, target_rate)
+        return u, np.zeros_like(u)
+
+    # ------------------------------------------------------------------ the controller
+    def _legs(self, order):
+        """Per-leg kinematics for legs ``order`` ``(n, 2)`` (role-major): Jacobian, sole, q, q̇, bias."""
+        lay, ar = self.layout, self._ar[:, None]
+        joints = lay.leg_joints[order]  # (n, 2, 6)
+        axis = self._xaxis[ar[..., None], joints]  # (n, 2, 6, 3)
+        anchor = self._xanchor[ar[..., None], joints]
+        sole = self._site_xpos[ar, lay.sole_sites[order]]  # (n, 2, 3)
+        sole_rot = self._site_xmat[ar, lay.sole_sites[order]].reshape(-1, 2, 3, 3)
+        lin = _cross(axis, sole[:, :, None, :] - anchor)  # (n, 2, 6, 3)
+        jac = np.swapaxes(np.concatenate([lin, axis], axis=-1), -1, -2)  # (n, 2, 6 task, 6 joints)
+        q = self.views.qpos[ar[..., None], lay.leg_qpos[order]]  # (n, 2, 6)
+        qd = self.views.qvel[ar[..., None], lay.leg_dofs[order]]
+        bias = self._qfrc_bias[ar[..., None], lay.leg_dofs[order]]
+        return jac, lin, sole, sole_rot, q, qd, bias, axis, anchor
+
+    def _state(self):
+        sd, s = self.views.sensordata, self.sensor
+        root_x = self._xpos[:, self.layout.leg_root]
+        root_rot = self._xmat[:, self.layout.leg_root].reshape(-1, 3, 3)
+        return (
+            sd[:, s["com"]],
+            sd[:, s["com_vel"]],
+            root_x,
+            root_rot,
+            sd[:, s["root_vel"]],
+            sd[:, s["root_angvel"]],
+        )
+
+    def _finish(self, targets, rates, torques, order):
+        """u for every actuator from the legs' (n, 2, 6) targets, rates and feed-forward torques."""
+        lay, ar = self.layout, self._ar[:, None, None]
+        acts = lay.leg_actuators[order]  # (n, 2, 6)
+        n = self.n
+        u = np.empty((n, self.model.nu))
+        upper = self._upper
+        tau_up = np.clip(
+            self._qfrc_bias[:, lay.actuator_dof[upper]], -self._torque_limit[upper], self._torque_limit[upper]
+        )
+        u[:, upper] = self._kp[:, upper] * self._hold[upper] + tau_up
+        kp, kd = self._kp[ar, acts], self._kd[ar, acts]
+        limit = self._torque_limit[acts]
+        u[ar, acts] = kp * targets + kd * rates + np.clip(torques, -limit, limit)
+        if not np.isfinite(u).all():  # a fallen or blown-up robot: hold still (it is frozen anyway)
+            u[~np.isfinite(u)] = 0.0
+        return u
+
+    def _walk_controls(self, stance, target, target_rate):
+        g = self.gait
+        n, ar = self.n, self._ar
+        order = np.stack([stance, 1 - stance], axis=1)  # (n, 2): role 0 stance, role 1 swing
+        jac, lin, sole, sole_rot, q, qd, bias, _, _ = self._legs(order)
+        com, com_vel, root_x, root_rot, root_v, root_w = self._state()
+        upright = np.broadcast_to(np.eye(3), (n, 3, 3))
+        # stance: the foot where it stands, seen from the root as if the root stood upright at the height
+        # that holds the COM at z_c; swing: the sole at the trajectory's point, flat
+        wanted_root = root_x.copy()
+        wanted_root[:, 2] += g.com_height - com[:, 2]
+        planted = self._planted[ar, stance]
+        seen = root_x + (root_rot @ (planted - wanted_root)[..., None])[..., 0]
+        error = np.empty((n, 2, 2, 6))  # (robot, leg, [pose error, rate], task)
+        error[:, 0, 0, :3] = seen - sole[:, 0]
+        error[:, 0, 0, 3:] = _rotation_error(root_rot, sole_rot[:, 0])
+        error[:, 1, 0, :3] = target - sole[:, 1]
+        error[:, 1, 0, 3:] = _rotation_error(upright, sole_rot[:, 1])
+        error[:, 0, 1, :3] = -root_v
+        error[:, 0, 1, 2] = 0.0
+        error[:, 0, 1, 3:] = 0.0
+        error[:, 1, 1, :3] = target_rate - root_v - _cross(root_w, sole[:, 1] - root_x)
+        error[:, 1, 1, 3:] = -root_w
+        step = _dls(jac, error)  # (n, 2, 2, 6)
+        targets = q + step[:, :, 0]
+        rates = step[:, :, 1]
+        # feed-forward: bias forces; the stance leg carries the weight through its sole
+        force = (
+            self.mass * self.gravity * (com - sole[:, 0]) / np.maximum(com[:, 2:3] - sole[:, 0, 2:3], 0.05)
+        )
+        torques = bias.copy()
+        torques[:, 0] -= np.sum(lin[:, 0] * force[:, None, :], axis=-1)
+        if self._passive:
+            targets[:, 0, 4:] = q[:, 0, 4:]
+            rates[:, 0, 4:] = qd[:, 0, 4:]
+            torques[:, 0, 4:] = 0.0
+        return self._finish(targets, rates, torques, order)
+
+    def _double_support_controls(self, com_target, com_rate, kc=3.0, kv=0.1):
+        """Both feet stand (stiff ankles); the root moves so that the COM follows ``com_target`` (n, 3)."""
+        n = self.n
+        order = np.broadcast_to(np.array([0, 1]), (n, 2))
+        jac, lin, sole, sole_rot, q, qd, bias, axis, anchor = self._legs(order)
+        com, com_vel, root_x, root_rot, root_v, root_w = self._state()
+        wanted_root = root_x + kc * (com_target - com) + kv * (com_rate - com_vel)
+        seen = root_x[:, None, :] + np.einsum(
+            "nij,nkj->nki", root_rot, self._planted - wanted_root[:, None, :]
+        )
+        error = np.zeros((n, 2, 2, 6))
+        error[:, :, 0, :3] = seen - sole
+        error[:, :, 0, 3:] = _rotation_error(root_rot[:, None], sole_rot)
+        error[:, :, 1, :3] = -com_rate[:, None, :]
+        step = _dls(jac, error)
+        targets, rates = q + step[:, :, 0], step[:, :, 1]
+        # each foot carries the share of the weight its lateral distance to the COM gives it, under the COM
+        span = sole[:, 0, 1] - sole[:, 1, 1]
+        share_left = np.clip((com[:, 1] - sole[:, 1, 1]) / np.where(np.abs(span) > 1e-6, span, 1.0), 0.0, 1.0)
+        share = np.stack([share_left, 1.0 - share_left], axis=1)  # (n, 2)
+        point = self._planted.copy()
+        point[..., 0] = com[:, None, 0]  # the centre of pressure under the COM
+        lever = _cross(axis, point[:, :, None, :] - anchor)  # (n, 2, 6, 3)
+        torques = bias - lever[..., 2] * (share * self.mass * self.gravity)[:, :, None]
+        return self._finish(targets, rates, torques, order)
+
+    # ------------------------------------------------------------------ the start
+    def reset(self, initial_com_rel_stance, initial_velocity) -> None:
+        """The start pose on the floor, then double support to the initial state (module docstring)."""
+        import mujoco
+
+        views, s, g = self.views, self.spec, self.gait
+        qpos = self._start_pose()
+        self._hold = qpos[self.layout.actuator_qpos].copy()
+        views.qpos[:] = qpos
+        views.qvel[:] = 0.0
+        views.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        for leg in (0, 1):
+            self._planted[:, leg] = self._site_xpos[:, self.layout.sole_sites[leg]]
+        self._planted[..., 2] = 0.0
+        self._double_support_gains()
+        com0 = views.sensordata[:, self.sensor["com"]].copy()
+        left = self._planted[:, 0]
+        end = np.zeros((self.n, 3))
+        end[:, :2] = left[:, :2] + initial_com_rel_stance
+        end[:, 2] = g.com_height
+        velocity = np.zeros((self.n, 3))
+        velocity[:, :2] = initial_velocity
+        shift = s.shift_time
+        start = end - velocity * shift / 2  # where the shift starts, at rest
+        ticks = int(round(s.settle_time / self.dt))
+        for k in range(ticks):
+            blend, rate = min_jerk(k / ticks)
+            self._double_support_step(com0 + (start - com0) * blend, (start - com0) * (rate / s.settle_time))
+        ticks = int(round(shift / self.dt))
+        for k in range(ticks):  # cubic Hermite from (start, 0) to (end, velocity)
+            x = k / ticks
+            h01, h11 = 3 * x * x - 2 * x**3, x**3 - x * x
+            d01, d11 = (6 * x - 6 * x * x) / shift, (3 * x * x - 2 * x) / shift
+            target = start + (end - start) * h01 + velocity * (shift * h11)
+            rate = (end - start) * d01 + velocity * (shift * d11)
+            self._double_support_step(target, rate)
+        self._kp[:], self._kd[:] = self._kp_model, self._kd_model
+        self._write_gains()
+
+    def _double_support_gains(self):
+        s, lay = self.spec, self.layout
+        kp = np.array([s.stance_kp] * 4 + [s.double_support_ankle_kp] * 2)
+        kd = np.array([s.double_support_kd] * 4 + [s.double_support_ankle_kd] * 2)
+        for leg in (0, 1):
+            self._kp[:, lay.leg_actuators[leg]] = kp
+            self._kd[:, lay.leg_actuators[leg]] = kd
+        self._write_gains()
+
+    def _double_support_step(self, target, rate):
+        import mujoco
+
+        self.views.ctrl[:] = self._double_support_controls(target, rate)
+        self.views.batch.step(stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def _start_pose(self):
+        """qpos: the spec's start angles, the legs solved for flat feet ``step_width`` apart on the floor."""
+        import mujoco
+
+        model, s, lay = self.model, self.spec, self.layout
+        data = mujoco.MjData(model)
+        qpos = model.key_qpos[0].copy() if model.nkey else model.qpos0.copy()
+        base_q = model.jnt_qposadr[model.body_jntadr[lay.base]]
+        qpos[base_q + 3 : base_q + 7] = (1.0, 0.0, 0.0, 0.0)
+        for name, value in s.start.items():
+            qpos[model.jnt_qposadr[model.joint(name).id]] = value
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        root = data.xpos[lay.leg_root].copy()
+        height = float(np.mean(data.site_xpos[lay.sole_sites, 2]))
+        goal = np.array([[root[0], root[1] + side * s.step_width / 2, height] for side in (1.0, -1.0)])
+        for _ in range(50):
+            data.qpos[:] = qpos
+            mujoco.mj_kinematics(model, data)
+            for leg in (0, 1):
+                joints = lay.leg_joints[leg]
+                axis, anchor = data.xaxis[joints], data.xanchor[joints]
+                sole = data.site_xpos[lay.sole_sites[leg]]
+                jac = np.concatenate([np.cross(axis, sole - anchor), axis], axis=1).T  # (6, 6)
+                rot = data.site_xmat[lay.sole_sites[leg]].reshape(3, 3)
+                error = np.concatenate([goal[leg] - sole, _rotation_error(np.eye(3), rot)])
+                step = jac.T @ np.linalg.solve(jac @ jac.T + _DLS * np.eye(6), error)
+                qpos[lay.leg_qpos[leg]] += step
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        sole = data.site_xpos[lay.sole_sites]
+        if np.abs(sole - goal).max() > 1e-3:
+            raise ConfigError(
+                "humanoid.start",
+                s.start,
+                f"the legs cannot put the feet flat {s.step_width:g} m apart from this start pose",
+            )
+        qpos[base_q + 2] -= sole[:, 2].min()  # on the floor
+        qpos[base_q] -= sole[0, 0]
+        qpos[base_q + 1] -= sole[0, 1]  # the left sole at (0, 0)
+        return qpos
