@@ -352,7 +352,9 @@ class MujocoBackend:
         self._nbody = model.nbody
         self._push_body = robot.base_body
         self._arange = np.arange(self.n)
-        self._unstable = [int(getattr(mj.mjtWarning, w)) for w in _INSTABILITY_WARNINGS]
+        codes = sorted(int(getattr(mj.mjtWarning, w)) for w in _INSTABILITY_WARNINGS)
+        consecutive = codes == list(range(codes[0], codes[-1] + 1))
+        self._unstable = slice(codes[0], codes[-1] + 1) if consecutive else codes
         self._warnings = b.warning
         robot.attach(self.views, self.gait)
 
@@ -541,6 +543,7 @@ class MujocoBackend:
         self._target_at_contact = np.full((self.n, 3), np.nan)
         self._goal = None  # the foothold of "world" tracking, planned at the step's first update
         self._goal_for = None
+        self._stance_cols = self._feet_cols[self._stance, 0, : self.axes]  # (n, d) the stance foot's x(, y)
         self._tick = 0
         self.robot.begin_step(self._stance)
 
@@ -640,9 +643,7 @@ class MujocoBackend:
             goal = self._goal
         else:
             out = sensor.output
-            stance = self._read()[2][
-                self._arange, self._stance, 0, :d
-            ]  # the contact point's horizontal position
+            stance = self._sensordata[self._arange[:, None], self._stance_cols]  # the contact point, (n, d)
             goal = predicted_com(out[:d].T, out[d:].T, stance, self.step_time - t, self.t_c)
             goal += placement  # (n, d) world
             self._goal, self._goal_for = goal, placement.copy()
@@ -692,7 +693,7 @@ class MujocoBackend:
 
     def _detect_instability(self):
         """Mark robots whose simulation MuJoCo reset (a "Nan, Inf or huge value" warning) unstable."""
-        seen = self._warnings[:, self._unstable, 1].sum(axis=1)
+        seen = self._warnings[:, self._unstable, 1].sum(axis=1)  # a slice: the three are consecutive
         blew = (seen > self._warnings_seen) & (self.status == Status.WALKING)
         self._warnings_seen = seen
         if blew.any():
@@ -701,11 +702,10 @@ class MujocoBackend:
 
     def _detect_falls(self):
         g = self.gait
-        com = self._read()[0]
+        com = self._sensordata[:, self._s_com]
         upright = self.robot.upright(g.fall_tilt)
-        fell = ((com[:, 2] < g.fall_height * g.com_height) | ~upright | ~np.isfinite(com).all(axis=1)) & (
-            self.status == Status.WALKING
-        )
+        low = ~(com[:, 2] >= g.fall_height * g.com_height)  # NaN counts as low
+        fell = (low | ~upright | ~np.isfinite(com[:, :2]).all(axis=1)) & (self.status == Status.WALKING)
         if fell.any():
             self.status[fell] = Status.FALLEN
             self.freeze(fell)

@@ -45,6 +45,7 @@ foot lifts: step 0 begins.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -60,14 +61,20 @@ from footplace.sim.mujoco.spec import GaitSpec
 __all__ = ["HumanoidRobot", "compile_humanoid"]
 
 _DLS = 1e-6  # damping λ² of the least-squares steps [m²]
+_DAMPING = _DLS * np.eye(6)
 _TOUCH_MARGIN = 0.006  # the touch box reaches this far beyond the sole's collision geoms [m]
 
 
 def _cross(a, b):
     """a × b over the last axis (broadcasting), without np.cross's overhead."""
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape)
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
     bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+    out[..., 0] = ay * bz - az * by
+    out[..., 1] = az * bx - ax * bz
+    out[..., 2] = ax * by - ay * bx
+    return out
 
 
 def _rotation_error(r_des, r):
@@ -76,9 +83,11 @@ def _rotation_error(r_des, r):
     ``(..., 3, 3)`` each → ``(..., 3)``; exact in direction, sin θ in magnitude.
     """
     m = r_des @ np.swapaxes(r, -1, -2)
-    return 0.5 * np.stack(
-        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1
-    )
+    out = np.empty(m.shape[:-1])
+    out[..., 0] = m[..., 2, 1] - m[..., 1, 2]
+    out[..., 1] = m[..., 0, 2] - m[..., 2, 0]
+    out[..., 2] = m[..., 1, 0] - m[..., 0, 1]
+    return 0.5 * out
 
 
 def _dls(jac, error):
@@ -86,9 +95,8 @@ def _dls(jac, error):
 
     Returns ``(..., k, 6)`` joint steps (one per error row set).
     """
-    a = jac @ np.swapaxes(jac, -1, -2)
-    a = a + _DLS * np.eye(6)
-    return np.swapaxes(np.linalg.solve(a, np.swapaxes(error, -1, -2)), -1, -2) @ jac
+    a = jac @ jac.swapaxes(-1, -2) + _DAMPING
+    return error @ np.linalg.inv(a) @ jac  # A is symmetric: (A⁻¹ e)ᵀ = eᵀ A⁻¹
 
 
 class _Layout:
@@ -187,16 +195,25 @@ def _check_names(model, spec: HumanoidSpec):
 def compile_humanoid(spec: HumanoidSpec):
     """The spec's model with footplace's sites and sensors, compiled; names checked first.
 
-    Returns ``(model, layout)``.
+    Returns ``(model, layout)``: a fresh copy of the model each call (the
+    compiled model of a spec is kept for the process: compiling the
+    Menagerie meshes takes about a second and a half).
 
     Raises:
         ConfigError: (``humanoid.FIELD``) a name the model lacks, a leg that is
             not a 6-hinge chain, a model that does not load.
     """
+    import copy
+
+    model, layout = _compiled(spec, str(spec.model_path()))
+    return copy.deepcopy(model), layout
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(spec: HumanoidSpec, path: str):
     mujoco = require_mujoco()
-    path = spec.model_path()
     try:
-        mjspec = mujoco.MjSpec.from_file(str(path))
+        mjspec = mujoco.MjSpec.from_file(path)
         plain = mjspec.compile()
     except Exception as exc:  # MuJoCo's parser and compiler raise plain exceptions with a message
         reason = " ".join(str(exc).split())[:300]
@@ -359,6 +376,16 @@ class HumanoidRobot(Robot):
         self._passive = gait.ankle == "passive"
         self._planted = np.zeros((n, 2, 3))  # where each foot stands (its sole point on the floor) [m]
         self._stance = np.zeros(n, np.intp)
+        self._is_stance = np.zeros((n, 2), bool)
+        lay = self.layout
+        self._leg_joints, self._leg_qpos = lay.leg_joints.ravel(), lay.leg_qpos.ravel()  # (12,) left, right
+        self._leg_dofs, self._leg_actuators = lay.leg_dofs.ravel(), lay.leg_actuators.ravel()
+        self._leg_limit = self._torque_limit[lay.leg_actuators]  # (2, 6)
+        self._upper_dofs = lay.actuator_dof[self._upper]
+        self._upper_limit = self._torque_limit[self._upper]
+        self._ankle_mask = np.zeros(6, bool)
+        self._ankle_mask[4:] = True  # the last two joints of a leg
+        self._u_hold = np.zeros(len(self._upper))
 
     # ------------------------------------------------------------------ protocol
     def set_roles(self, stance, which) -> None:
@@ -376,9 +403,13 @@ class HumanoidRobot(Robot):
         rows = slice(None) if rows is None else rows
         self._bias[rows, :, 1] = -self._kp[rows]
         self._bias[rows, :, 2] = -self._kd[rows]
+        n = self.n
+        self._kp_legs = self._kp[:, self._leg_actuators].reshape(n, 2, 6)
+        self._kd_legs = self._kd[:, self._leg_actuators].reshape(n, 2, 6)
 
     def begin_step(self, stance) -> None:
         self._stance = np.asarray(stance, np.intp).copy()
+        self._is_stance = self._stance[:, None] == np.arange(2)[None, :]
         sole = self._site_xpos[self._ar, self.layout.sole_sites[self._stance]]
         self._planted[self._ar, self._stance] = sole
         self._planted[self._ar, self._stance, 2] = 0.0
@@ -388,112 +419,116 @@ class HumanoidRobot(Robot):
         return quat[:, 8] >= math.cos(fall_tilt)
 
     def controls(self, stance, target, target_rate):
-        """Actuator commands u and rates k_p q̇* for walking: the module docstring."""
+        """Actuator commands u for walking (the module docstring), and zero rates (held between updates)."""
         u = self._walk_controls(stance, target, target_rate)
         return u, np.zeros_like(u)
 
     # ------------------------------------------------------------------ the controller
-    def _legs(self, order):
-        """Per-leg kinematics for legs ``order`` ``(n, 2)`` (role-major): Jacobian, sole, q, q̇, bias."""
-        lay, ar = self.layout, self._ar[:, None]
-        joints = lay.leg_joints[order]  # (n, 2, 6)
-        axis = self._xaxis[ar[..., None], joints]  # (n, 2, 6, 3)
-        anchor = self._xanchor[ar[..., None], joints]
-        sole = self._site_xpos[ar, lay.sole_sites[order]]  # (n, 2, 3)
-        sole_rot = self._site_xmat[ar, lay.sole_sites[order]].reshape(-1, 2, 3, 3)
+    def _legs(self):
+        """Both legs' kinematics, left then right: Jacobian, lever, sole, q, q̇, bias, joint axes.
+
+        Arrays ``(n, 2, ...)``: the Jacobian ``(n, 2, 6 task, 6 joints)``, the
+        lever a_j × (s − o_j) ``(n, 2, 6, 3)``.
+        """
+        n = self.n
+        axis = self._xaxis[:, self._leg_joints].reshape(n, 2, 6, 3)
+        anchor = self._xanchor[:, self._leg_joints].reshape(n, 2, 6, 3)
+        sole = self._site_xpos[:, self.layout.sole_sites]  # (n, 2, 3)
+        sole_rot = self._site_xmat[:, self.layout.sole_sites].reshape(n, 2, 3, 3)
         lin = _cross(axis, sole[:, :, None, :] - anchor)  # (n, 2, 6, 3)
-        jac = np.swapaxes(np.concatenate([lin, axis], axis=-1), -1, -2)  # (n, 2, 6 task, 6 joints)
-        q = self.views.qpos[ar[..., None], lay.leg_qpos[order]]  # (n, 2, 6)
-        qd = self.views.qvel[ar[..., None], lay.leg_dofs[order]]
-        bias = self._qfrc_bias[ar[..., None], lay.leg_dofs[order]]
+        jac = np.concatenate([lin, axis], axis=-1).swapaxes(-1, -2)  # (n, 2, 6 task, 6 joints)
+        q = self.views.qpos[:, self._leg_qpos].reshape(n, 2, 6)
+        qd = self.views.qvel[:, self._leg_dofs].reshape(n, 2, 6)
+        bias = self._qfrc_bias[:, self._leg_dofs].reshape(n, 2, 6)
         return jac, lin, sole, sole_rot, q, qd, bias, axis, anchor
 
     def _state(self):
         sd, s = self.views.sensordata, self.sensor
-        root_x = self._xpos[:, self.layout.leg_root]
-        root_rot = self._xmat[:, self.layout.leg_root].reshape(-1, 3, 3)
+        root = self.layout.leg_root
         return (
             sd[:, s["com"]],
             sd[:, s["com_vel"]],
-            root_x,
-            root_rot,
+            self._xpos[:, root],
+            self._xmat[:, root].reshape(-1, 3, 3),
             sd[:, s["root_vel"]],
             sd[:, s["root_angvel"]],
         )
 
-    def _finish(self, targets, rates, torques, order):
-        """u for every actuator from the legs' (n, 2, 6) targets, rates and feed-forward torques."""
-        lay, ar = self.layout, self._ar[:, None, None]
-        acts = lay.leg_actuators[order]  # (n, 2, 6)
-        n = self.n
+    def _finish(self, targets, rates, torques, kp, kd):
+        """u for every actuator from the legs' ``(n, 2, 6)`` targets, rates, feed-forward and gains."""
+        n, limit = self.n, self._leg_limit
         u = np.empty((n, self.model.nu))
         upper = self._upper
-        tau_up = np.clip(
-            self._qfrc_bias[:, lay.actuator_dof[upper]], -self._torque_limit[upper], self._torque_limit[upper]
+        u[:, upper] = self._u_hold + np.minimum(
+            np.maximum(self._qfrc_bias[:, self._upper_dofs], -self._upper_limit), self._upper_limit
         )
-        u[:, upper] = self._kp[:, upper] * self._hold[upper] + tau_up
-        kp, kd = self._kp[ar, acts], self._kd[ar, acts]
-        limit = self._torque_limit[acts]
-        u[ar, acts] = kp * targets + kd * rates + np.clip(torques, -limit, limit)
+        u[:, self._leg_actuators] = (
+            kp * targets + kd * rates + np.minimum(np.maximum(torques, -limit), limit)
+        ).reshape(n, 12)
         if not np.isfinite(u).all():  # a fallen or blown-up robot: hold still (it is frozen anyway)
             u[~np.isfinite(u)] = 0.0
         return u
 
     def _walk_controls(self, stance, target, target_rate):
-        g = self.gait
-        n, ar = self.n, self._ar
-        order = np.stack([stance, 1 - stance], axis=1)  # (n, 2): role 0 stance, role 1 swing
-        jac, lin, sole, sole_rot, q, qd, bias, _, _ = self._legs(order)
+        """One update of the walking controller: a DLS step for each leg (the module docstring)."""
+        g, ar = self.gait, self._ar
+        st, sw = self._stance, 1 - self._stance  # set by begin_step
+        jac, lin, sole, sole_rot, q, qd, bias, _, _ = self._legs()
         com, com_vel, root_x, root_rot, root_v, root_w = self._state()
-        upright = np.broadcast_to(np.eye(3), (n, 3, 3))
         # stance: the foot where it stands, seen from the root as if the root stood upright at the height
         # that holds the COM at z_c; swing: the sole at the trajectory's point, flat
-        wanted_root = root_x.copy()
-        wanted_root[:, 2] += g.com_height - com[:, 2]
-        planted = self._planted[ar, stance]
-        seen = root_x + (root_rot @ (planted - wanted_root)[..., None])[..., 0]
-        error = np.empty((n, 2, 2, 6))  # (robot, leg, [pose error, rate], task)
-        error[:, 0, 0, :3] = seen - sole[:, 0]
-        error[:, 0, 0, 3:] = _rotation_error(root_rot, sole_rot[:, 0])
-        error[:, 1, 0, :3] = target - sole[:, 1]
-        error[:, 1, 0, 3:] = _rotation_error(upright, sole_rot[:, 1])
-        error[:, 0, 1, :3] = -root_v
-        error[:, 0, 1, 2] = 0.0
-        error[:, 0, 1, 3:] = 0.0
-        error[:, 1, 1, :3] = target_rate - root_v - _cross(root_w, sole[:, 1] - root_x)
-        error[:, 1, 1, 3:] = -root_w
+        offset = self._planted[ar, st] - root_x
+        offset[:, 2] -= g.com_height - com[:, 2]
+        seen = root_x + (root_rot @ offset[..., None])[..., 0]
+        stance_sole, swing_sole = sole[ar, st], sole[ar, sw]
+        error = np.zeros((self.n, 2, 2, 6))  # (robot, leg, [pose error, rate], task)
+        error[ar, st, 0, :3] = seen - stance_sole
+        error[ar, sw, 0, :3] = target - swing_sole
+        error[..., 0, 3:] = _rotation_error(self._wanted_rot(root_rot), sole_rot)
+        error[ar, st, 1, :2] = -root_v[:, :2]  # the stance root moves on horizontally, without turning
+        error[ar, sw, 1, :3] = target_rate - root_v - _cross(root_w, swing_sole - root_x)
+        error[ar, sw, 1, 3:] = -root_w
         step = _dls(jac, error)  # (n, 2, 2, 6)
         targets = q + step[:, :, 0]
         rates = step[:, :, 1]
         # feed-forward: bias forces; the stance leg carries the weight through its sole
-        force = (
-            self.mass * self.gravity * (com - sole[:, 0]) / np.maximum(com[:, 2:3] - sole[:, 0, 2:3], 0.05)
-        )
-        torques = bias.copy()
-        torques[:, 0] -= np.sum(lin[:, 0] * force[:, None, :], axis=-1)
-        if self._passive:
-            targets[:, 0, 4:] = q[:, 0, 4:]
-            rates[:, 0, 4:] = qd[:, 0, 4:]
-            torques[:, 0, 4:] = 0.0
-        return self._finish(targets, rates, torques, order)
+        height = np.maximum(com[:, 2:3] - stance_sole[:, 2:3], 0.05)
+        force = (self.mass * self.gravity) * (com - stance_sole) / height  # (n, 3)
+        torques = bias
+        torques[ar, st] -= (lin[ar, st] @ force[:, :, None])[..., 0]  # J_sᵀ F, (n, 6)
+        if self._passive:  # the stance ankle: no stiffness, no feed-forward (its damping is the gains')
+            targets[ar, st, 4:] = q[ar, st, 4:]
+            rates[ar, st, 4:] = qd[ar, st, 4:]
+            torques[ar, st, 4:] = 0.0
+        return self._finish(targets, rates, torques, self._kp_legs, self._kd_legs)
+
+    def _wanted_rot(self, root_rot):
+        """``(n, 2, 3, 3)`` the soles' wanted rotations: the root's for the stance (as seen from an upright
+        root the planted foot is flat), the identity (flat, heading x) for the swing foot."""
+        wanted = np.broadcast_to(np.eye(3), (self.n, 2, 3, 3)).copy()
+        wanted[self._ar, self._stance] = root_rot
+        return wanted
 
     def _double_support_controls(self, com_target, com_rate, kc=3.0, kv=0.1):
-        """Both feet stand (stiff ankles); the root moves so that the COM follows ``com_target`` (n, 3)."""
-        n = self.n
-        order = np.broadcast_to(np.array([0, 1]), (n, 2))
-        jac, lin, sole, sole_rot, q, qd, bias, axis, anchor = self._legs(order)
+        """Both feet stand (stiff ankles); the root moves so that the COM follows ``com_target`` (n, 3).
+
+        The root's wanted position is x_r + k_c (c* − c) + k_v (ċ* − ċ), upright;
+        each foot carries the share of the weight its lateral distance to the
+        COM gives it, with the centre of pressure under the COM.
+        """
+        jac, lin, sole, sole_rot, q, qd, bias, axis, anchor = self._legs()
         com, com_vel, root_x, root_rot, root_v, root_w = self._state()
         wanted_root = root_x + kc * (com_target - com) + kv * (com_rate - com_vel)
-        seen = root_x[:, None, :] + np.einsum(
-            "nij,nkj->nki", root_rot, self._planted - wanted_root[:, None, :]
+        seen = (
+            root_x[:, None, :]
+            + (root_rot[:, None] @ (self._planted - wanted_root[:, None, :])[..., None])[..., 0]
         )
-        error = np.zeros((n, 2, 2, 6))
+        error = np.zeros((self.n, 2, 2, 6))
         error[:, :, 0, :3] = seen - sole
         error[:, :, 0, 3:] = _rotation_error(root_rot[:, None], sole_rot)
         error[:, :, 1, :3] = -com_rate[:, None, :]
         step = _dls(jac, error)
         targets, rates = q + step[:, :, 0], step[:, :, 1]
-        # each foot carries the share of the weight its lateral distance to the COM gives it, under the COM
         span = sole[:, 0, 1] - sole[:, 1, 1]
         share_left = np.clip((com[:, 1] - sole[:, 1, 1]) / np.where(np.abs(span) > 1e-6, span, 1.0), 0.0, 1.0)
         share = np.stack([share_left, 1.0 - share_left], axis=1)  # (n, 2)
@@ -501,7 +536,10 @@ class HumanoidRobot(Robot):
         point[..., 0] = com[:, None, 0]  # the centre of pressure under the COM
         lever = _cross(axis, point[:, :, None, :] - anchor)  # (n, 2, 6, 3)
         torques = bias - lever[..., 2] * (share * self.mass * self.gravity)[:, :, None]
-        return self._finish(targets, rates, torques, order)
+        n = self.n
+        kp = self._kp[:, self._leg_actuators].reshape(n, 2, 6)
+        kd = self._kd[:, self._leg_actuators].reshape(n, 2, 6)
+        return self._finish(targets, rates, torques, kp, kd)
 
     # ------------------------------------------------------------------ the start
     def reset(self, initial_com_rel_stance, initial_velocity) -> None:
@@ -511,6 +549,7 @@ class HumanoidRobot(Robot):
         views, s, g = self.views, self.spec, self.gait
         qpos = self._start_pose()
         self._hold = qpos[self.layout.actuator_qpos].copy()
+        self._u_hold = self._kp_model[self._upper] * self._hold[self._upper]
         views.qpos[:] = qpos
         views.qvel[:] = 0.0
         views.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
