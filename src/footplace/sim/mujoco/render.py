@@ -10,10 +10,15 @@ must open (``MUJOCO_GL``, default ``egl``); otherwise a
 During the run a :class:`FrameRecorder` (attached with
 :meth:`FrameRecorder.attach`) keeps walker 0's ``qpos`` every 1/fps of
 simulated time (at the controller's update times, so within one control
-period). :func:`write_render` then replays the frames through
-MuJoCo's offscreen renderer (a camera tracking the torso from the side), writes the
-MP4 and the filmstrip to temporary files beside their targets and moves
-them into place: nothing is half-written. The renderer is always closed.
+period), with what the frame marks: the swing foot's foothold (a green
+disc on the floor), the stance foot's contact point (the LIP pivot, a blue
+disc) and a push while it acts (a red arrow from the base along the force, 3 mm
+per newton). :func:`write_render` then replays the frames through MuJoCo's
+offscreen renderer (a camera tracking the robot's base from the side,
+at a distance that fits the robot), prints the time on each frame, writes
+the MP4 and the filmstrip to temporary files beside their targets and
+moves them into place: nothing is half-written. The renderer is always
+closed.
 """
 
 from __future__ import annotations
@@ -110,6 +115,7 @@ class FrameRecorder:
         self.fps, self.walker = float(fps), int(walker)
         self._times: list[float] = []
         self._qpos: list[np.ndarray] = []
+        self._marks: list[tuple] = []
         self._next = 0.0
 
     @classmethod
@@ -124,7 +130,13 @@ class FrameRecorder:
         if t + 1e-9 >= self._next:
             self._times.append(t)
             self._qpos.append(np.array(backend._qpos[self.walker]))
+            self._marks.append(_marks(backend, self.walker, t))
             self._next += 1.0 / self.fps
+
+    @property
+    def marks(self) -> list[tuple]:
+        """Per frame ``(foothold (3,) or None, pivot (3,), push force (3,) [N] or None)``, world [m]."""
+        return list(self._marks)
 
     @property
     def times(self) -> np.ndarray:
@@ -135,7 +147,60 @@ class FrameRecorder:
         return np.array(self._qpos)
 
 
-def _frames(model, qpos, width, height, track_body):
+def _marks(backend, walker, t):
+    """What a frame marks for ``walker``: the swing foot's goal, the stance pivot, the push acting now."""
+    d = backend.axes
+    goal = None
+    if backend._goal is not None:
+        goal = np.zeros(3)
+        goal[:d] = backend._goal[walker]
+    pivot = np.zeros(3)
+    pivot[:d] = backend.stance_foot()[walker]
+    force = np.zeros(3)
+    for start, end, push in backend._pushes:
+        if start[walker] - 1e-12 <= t < end[walker] - 1e-12:
+            force[:d] += push[walker]
+    return goal, pivot, (force if force.any() else None)
+
+
+def _add_marks(scene, marks, base_xpos):
+    """Add the frame's markers to ``scene`` (discs on the floor, an arrow for a push)."""
+    import mujoco
+
+    goal, pivot, force = marks
+    discs = [(pivot, (0.2, 0.45, 0.9, 0.8))]
+    if goal is not None:
+        discs.append((goal, (0.1, 0.8, 0.2, 0.8)))
+    eye = np.eye(3).ravel()
+    for centre, rgba in discs:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            geom,
+            mujoco.mjtGeom.mjGEOM_CYLINDER,
+            np.array([0.04, 0.04, 0.002]),
+            centre + [0, 0, 0.002],
+            eye,
+            np.array(rgba, dtype=np.float32),
+        )
+        scene.ngeom += 1
+    if force is not None and scene.ngeom < scene.maxgeom:
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            geom,
+            mujoco.mjtGeom.mjGEOM_ARROW,
+            np.zeros(3),
+            np.zeros(3),
+            eye,
+            np.array([0.9, 0.1, 0.1, 1.0], np.float32),
+        )
+        head = base_xpos + force * 0.003  # from the base along the force
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, 0.03, base_xpos, head)
+        scene.ngeom += 1
+
+
+def _frames(model, qpos, width, height, track_body, marks=None, times=None):
     """RGB frames ``(height, width, 3)`` of ``qpos`` rows, rendered offscreen; the GL context is freed."""
     import mujoco
 
@@ -143,7 +208,10 @@ def _frames(model, qpos, width, height, track_body):
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     camera.trackbodyid = track_body
-    camera.distance, camera.azimuth, camera.elevation = 2.6, 125.0, -10.0
+    data.qpos[:] = qpos[0]
+    mujoco.mj_forward(model, data)
+    size = float(data.xpos[track_body][2]) if data.xpos[track_body][2] > 0.05 else 1.0  # the base's height
+    camera.distance, camera.azimuth, camera.elevation = 2.6 * size + 0.2, 125.0, -10.0
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
     gl = _gl_context_class()(width, height)
@@ -156,11 +224,22 @@ def _frames(model, qpos, width, height, track_body):
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, context)
         viewport = mujoco.MjrRect(0, 0, width, height)
         rgb = np.empty((height, width, 3), np.uint8)
-        for q in qpos:
+        for i, q in enumerate(qpos):
             data.qpos[:] = q
             mujoco.mj_forward(model, data)
             mujoco.mjv_updateScene(model, data, option, perturb, camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
+            if marks is not None:
+                _add_marks(scene, marks[i], data.xpos[track_body].copy())
             mujoco.mjr_render(viewport, scene, context)
+            if times is not None:
+                mujoco.mjr_overlay(
+                    mujoco.mjtFont.mjFONT_BIG,
+                    mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                    viewport,
+                    f"t = {times[i]:.2f} s",
+                    "",
+                    context,
+                )
             mujoco.mjr_readPixels(rgb, None, viewport, context)
             yield np.flipud(rgb).copy()  # OpenGL's rows run bottom-up
     finally:
@@ -195,7 +274,10 @@ def write_render(
             tmp_video, format="FFMPEG", fps=recorder.fps, codec="libx264", quality=7, macro_block_size=8
         )
         try:
-            for i, frame in enumerate(_frames(backend.model, qpos, width, height, backend.robot.base_body)):
+            frames = _frames(
+                backend.model, qpos, width, height, backend.robot.base_body, recorder.marks, recorder.times
+            )
+            for i, frame in enumerate(frames):
                 writer.append_data(frame)
                 if i in picks:
                     chosen.append(frame)
