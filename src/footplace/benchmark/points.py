@@ -238,9 +238,9 @@ def load_points_file(path) -> list[ScenarioPoint]:
     return [ScenarioPoint(Scenario.from_dict(data, source=str(path)))]
 
 
-DEFAULT_EXCLUDED = ("mujoco/",)
+DEFAULT_EXCLUDED = ("mujoco/", "humanoid/")
 """Shipped scenarios the default selection leaves out (name them with ``--scenarios``):
-the MuJoCo biped's, which cost ~100x a LIP walk per step."""
+the MuJoCo biped's (~100x a LIP walk per step) and the humanoids' (~1000x)."""
 
 
 def _split(patterns: Iterable[str] | str | None) -> list[str]:
