@@ -75,7 +75,8 @@ def _placement(backend, sensor, step):
     out = sensor.output
     v_end = end_velocity(out[:2].T - backend.stance_foot(), out[2:].T, backend.step_time, backend.t_c)
     side = 1.0 if step % 2 == 0 else -1.0
-    lateral = lateral_target_velocity(0.0, backend.robot.spec.step_width, -side, backend.step_time, backend.t_c)
+    width = backend.robot.spec.step_width
+    lateral = lateral_target_velocity(0.0, width, -side, backend.step_time, backend.t_c)
     target = np.broadcast_to(np.array([SPEED, lateral]), v_end.shape)
     return relative_placement_for_velocity(v_end, target, backend.step_time, backend.t_c)
 
@@ -96,7 +97,7 @@ def full_loop(spec, n, steps, control_ticks):
 
 
 def bare(spec, n, ticks):
-    """Robot-ticks per CPU second of bare physics from the walking start: MjData loop (n = 1) or Batch.step."""
+    """Robot-ticks per CPU second of bare physics from the walking start (MjData loop, or Batch.step)."""
     import mujoco
 
     backend = _backend(spec, n, 1)
