@@ -405,3 +405,46 @@ def test_lip_recovers_from_forward_and_lateral_pushes():
     assert (backend.status == Status.WALKING).all()
     assert np.abs(v_end[4, 0, 0] - 0.5) > 0.5  # the push did something
     assert np.abs(v_end[-3:, :, 0] - 0.5).max() < 0.03
+
+
+# ---------------------------------------------------------------- foothold modes, instability
+
+
+@pytest.mark.parametrize("foothold", ["predicted_com", "world"])
+def test_the_foothold_is_re_aimed_every_update_or_fixed_where_it_was_planned(foothold):
+    backend = make("3d", gait=GaitSpec(foothold=foothold))
+    sensor = SensorChain([], backend.dt)
+    backend.reset(sensor)
+    placement = lip_placement(backend, sensor, 0.3)
+    goals = []
+    for _ in range(backend.ticks_per_step // 5 - 2):
+        backend.advance(5, placement, sensor)
+        goals.append(backend._goal.copy())
+    goals = np.array(goals)
+    spread = np.abs(goals - goals[0]).max()
+    if foothold == "world":
+        assert spread == 0.0  # planned once, held
+        placement = placement + 0.01
+        backend.advance(5, placement, sensor)  # a re-plan moves it
+        assert np.abs(backend._goal - goals[0]).max() > 0.009
+    else:
+        assert spread > 1e-3  # the prediction moves as the step goes on
+    last = backend._goal.copy()
+    backend.touchdown(placement, sensor)
+    report = backend.last_touchdown
+    if foothold == "world":
+        np.testing.assert_array_equal(report.foothold, last)  # held to the end
+        # recorded: the goal relative to the COM measured at the exchange (not the commanded p)
+        np.testing.assert_allclose(backend.placement_recorded, last - sensor.output[:2].T, rtol=0, atol=1e-15)
+    else:
+        np.testing.assert_array_equal(backend.placement_recorded, report.commanded)
+
+
+def test_a_simulation_mujoco_resets_is_marked_unstable_and_frozen():
+    backend = make("planar", n=2)
+    sensor = SensorChain([], backend.dt)
+    backend.reset(sensor)
+    backend._qvel[1, :] = 1e300  # walker 1 blows up; walker 0 walks on
+    backend.advance(5, np.zeros((2, 1)), sensor)
+    assert backend.status.tolist() == [Status.WALKING, Status.UNSTABLE]
+    assert backend._frozen.tolist() == [False, True]

@@ -264,11 +264,17 @@ def _compiled(spec: HumanoidSpec, path: str):
 
 
 def _sole_box(model, data, foot):
-    """Bounds ``(low, high)`` (3,) of the foot body's colliding geoms in its own frame [m]."""
+    """Bounds ``(low, high)`` (3,) of the foot body's colliding geoms in its own frame [m].
+
+    A geom collides when its ``contype``/``conaffinity`` say so or an explicit
+    ``<contact><pair>`` names it (the Menagerie's Apollo).
+    """
     rot, origin = data.xmat[foot].reshape(3, 3), data.xpos[foot]
+    paired = set(model.pair_geom1.tolist()) | set(model.pair_geom2.tolist())  # explicit <contact><pair>s
     corners = []
     for g in range(model.ngeom):
-        if model.geom_bodyid[g] != foot or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
+        collides = model.geom_contype[g] != 0 or model.geom_conaffinity[g] != 0 or g in paired
+        if model.geom_bodyid[g] != foot or not collides:
             continue
         aabb = model.geom_aabb[g]  # centre (3) and half sizes (3) in the geom's frame
         geom_rot, geom_pos = data.geom_xmat[g].reshape(3, 3), data.geom_xpos[g]
