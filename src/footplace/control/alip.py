@@ -25,17 +25,21 @@ L_des when
 
 What this controller measures. L is the COM's angular momentum about the
 contact point, m H ẋ, plus the centroidal angular momentum of the body
-about its own COM (torso pitch rate, swinging legs). A policy's measured
-input is the COM state only (a point mass), so this controller uses the
-point-mass part, L = m z_c x̃̇ (per unit mass: z_c x̃̇), per axis, and
-L_des = m z_c ẋ_d; the mass cancels. With that L the law is eq. (2)
-followed by eq. (9) written in momentum: on the LIP walker it equals
-:class:`~footplace.control.LipPolicy` to rounding (tested to 1e-12), and on
-the MuJoCo biped it differs from LIP only by rounding too; its advantage on
-Cassie (L measured with the centroidal part, and re-planning as L evolves
-slowly through the step) needs a centroidal-momentum estimate this
-interface does not carry. Re-planning within a step is the episode loop's
-``walker.replan_period``, open to every controller.
+about its own COM (torso pitch rate, swinging legs). A policy reads one
+measured velocity ẋ̃, the same for every controller; this controller takes
+L_0 = z_c ẋ̃ (per unit mass; L_des = m z_c ẋ_d, the mass cancels), so with
+that L the law is eq. (2) followed by eq. (9) written in momentum, equal to
+:class:`~footplace.control.LipPolicy` to rounding on any signal (tested to
+1e-12 on the LIP walker). What makes it ALIP is the signal: a MuJoCo robot
+measuring ``[robot] velocity_signal = "alip"`` reports L_p / (M z_c), the
+real angular momentum about the stance contact point with the centroidal
+part (:mod:`footplace.sim.mujoco.backend`), and this law on it is Gong and
+Grizzle's. On the LIP walker (a point mass at a constant height) the two
+signals are the same one. So ALIP against LIP is measured as the signal,
+``lip`` on the COM velocity against ``alip`` (= ``lip``) on L_p
+(``docs/humanoids.md``). Re-planning within a step, where ALIP's slowly
+varying L pays off on Cassie, is the episode loop's ``walker.replan_period``,
+open to every controller.
 
 Axes: per axis, folded (the lateral L is taken with the sign of ẏ, so both
 axes obey the same map); the end-of-step momentum is carried into the next
@@ -85,7 +89,7 @@ def alip_placement(
 
 
 class AlipPolicy(Policy):
-    """ALIP foot placement from the point-mass angular momentum about the contact point.
+    """ALIP foot placement from the angular momentum about the contact point (the velocity signal's).
 
     L_0 = z_c x̃̇_0 (per unit mass), L⁻ by :func:`alip_end_momentum`, then
     p^{n+1} by :func:`alip_placement` with L_des = z_c ẋ_d^{n+1}; see the
