@@ -221,9 +221,14 @@ def _compiled(spec: HumanoidSpec, path: str):
     feet, root, base = _check_names(plain, spec)
     data = mujoco.MjData(plain)
     mujoco.mj_kinematics(plain, data)
-    for side, foot in zip(SIDES, feet, strict=True):
+    for k, (side, foot) in enumerate(zip(SIDES, feet, strict=True)):
         body = mjspec.body(plain.body(foot).name)
-        body.add_site(name=f"fp_sole_{side}", pos=list(spec.sole), size=[0.01, 0.01, 0.01])
+        body.add_site(
+            name=f"fp_sole_{side}",
+            pos=list(spec.sole[k]),
+            quat=list(spec.sole_quat[k]),
+            size=[0.01, 0.01, 0.01],
+        )
         low, high = _sole_box(plain, data, foot)
         centre, half = (low + high) / 2, (high - low) / 2 + _TOUCH_MARGIN
         body.add_site(

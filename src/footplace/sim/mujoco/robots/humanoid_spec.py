@@ -79,6 +79,30 @@ def _number(name: str, value: object, *, positive: bool = False, minimum: float 
     return value
 
 
+def _per_side(name: str, value: object, width: int, what: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """One vector for both feet, or a ``{left, right}`` table → ``(left, right)`` tuples of floats."""
+    if isinstance(value, dict):
+        if set(value) != {"left", "right"}:
+            raise ConfigError(name, value, f"must be {what}, or a table of left and right")
+        sides = (value["left"], value["right"])
+    elif (
+        isinstance(value, (list, tuple))
+        and len(value) == 2
+        and all(isinstance(v, (list, tuple)) for v in value)
+    ):
+        sides = tuple(value)
+    else:
+        sides = (value, value)
+    out = []
+    for side, vector in zip(("left", "right"), sides, strict=True):
+        if not isinstance(vector, (list, tuple)) or len(vector) != width:
+            raise ConfigError(
+                f"{name}.{side}" if isinstance(value, dict) else name, vector, f"must be {what}"
+            )
+        out.append(tuple(_number(name, v) for v in vector))
+    return out[0], out[1]
+
+
 def _names(name: str, value: object, count: int | None = None) -> tuple[str, ...]:
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
         raise ConfigError(name, value, "must be a list of names")
@@ -105,7 +129,13 @@ class HumanoidSpec:
             the foot: three at the hip, the knee, two at the ankle. They must be
             the whole chain from the foot body up to the legs' common ancestor.
         sole: the contact point under the ankle, in the foot body's frame [m]
-            (the foot body is the last leg joint's body); the LIP pivot.
+            (the foot body is the last leg joint's body); the LIP pivot. One
+            point ``[x, y, z]`` for both feet, or ``{left = [...], right = [...]}``.
+        sole_quat: the sole frame's orientation in the foot body's frame
+            (w, x, y, z), level when the foot stands flat: identity where the
+            foot body's own frame is (G1, T1); the sole geom's where it is not
+            (Apollo's feet are pitched 30° in their bodies). One for both feet
+            or per side, like ``sole``.
         start: start pose, joint name → angle [rad], bent knees at least
             (straight knees are an inverse-kinematics singularity); joints not
             named keep the model's first keyframe (or 0).
@@ -135,6 +165,7 @@ class HumanoidSpec:
     left_leg: tuple = ()
     right_leg: tuple = ()
     sole: tuple = (0.0, 0.0, 0.0)
+    sole_quat: tuple = (1.0, 0.0, 0.0, 0.0)
     start: dict = field(default_factory=dict)
     com_height: float = 0.6
     step_time: float = 0.35
@@ -164,10 +195,17 @@ class HumanoidSpec:
                 raise ConfigError(f"humanoid.{name}", getattr(self, name), "must be given")
         object.__setattr__(self, "left_leg", _names("humanoid.left_leg", self.left_leg, 6))
         object.__setattr__(self, "right_leg", _names("humanoid.right_leg", self.right_leg, 6))
-        sole = self.sole
-        if not isinstance(sole, (list, tuple)) or len(sole) != 3:
-            raise ConfigError("humanoid.sole", sole, "must be [x, y, z] in the foot body's frame [m]")
-        object.__setattr__(self, "sole", tuple(_number("humanoid.sole", v) for v in sole))
+        object.__setattr__(
+            self, "sole", _per_side("humanoid.sole", self.sole, 3, "[x, y, z] in the foot frame [m]")
+        )
+        quats = _per_side("humanoid.sole_quat", self.sole_quat, 4, "a quaternion [w, x, y, z]")
+        for side, quat in zip(("left", "right"), quats, strict=True):
+            norm = math.sqrt(sum(v * v for v in quat))
+            if not norm > 1e-9:
+                raise ConfigError(f"humanoid.sole_quat.{side}", list(quat), "must not be zero")
+        object.__setattr__(
+            self, "sole_quat", tuple(tuple(v / math.sqrt(sum(x * x for x in q)) for v in q) for q in quats)
+        )
         for table in ("start", "torque_limits"):
             value = getattr(self, table)
             if not isinstance(value, dict):
@@ -185,7 +223,9 @@ class HumanoidSpec:
             raise ConfigError("humanoid.timestep", self.timestep, "must be <= 0.01 s for a stable walk")
 
     def __hash__(self) -> int:  # the tables are dicts: hash what identifies the spec
-        return hash((self.name, self.model, self.base, self.left_leg, self.right_leg, self.sole, self.source))
+        return hash(
+            (self.name, self.model, self.base, self.left_leg, self.right_leg, self.sole, self.sole_quat)
+        )
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
