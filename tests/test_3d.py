@@ -13,10 +13,8 @@ from footplace.sensing import SensorChain
 from footplace.sim import Backend, LipWalker, run_episode
 
 # Controllers whose law is exact on the ideal LIP in both axes. Raibert's fixed
-# point is off the target sagittally too; capture point's offset b(ẋ_d) is
-# derived for the period-one sagittal orbit (v_start = v_end), not the lateral
-# period-two orbit, so it is exact sagittally only.
-EXACT_BOTH_AXES = sorted(set(POLICIES) - {"raibert", "capture_point"})
+# point is off the target on both axes (0.80 of it at the deadbeat gain).
+EXACT_BOTH_AXES = sorted(set(POLICIES) - {"raibert"})
 PAPER_MEASURED = {"3d/case2": 2.00e-4, "3d/case3": 2.80e-3, "3d/case4": 1.30e-3}
 # measured online errors in 3D (README): Case 2 lateral 2.21e-4 exceeds the paper's
 # sagittal 2.00e-4 by 10 % (the side-offset term's cost); tested at that real margin below
@@ -48,10 +46,31 @@ def test_case1_3d_is_exact_in_both_axes(method):
     assert m.step_width_error[0] <= 1e-3  # the commanded 0.2 m step width, to 1 mm
 
 
-def test_capture_point_is_exact_sagittally_only_in_3d():
-    _, m = run("3d/case1", "capture_point")
-    assert m.sse_true_x[0] <= 1e-9
-    assert m.sse_true_y[0] > 1e-2  # measured 6.8e-2: its offset assumes the sagittal orbit
+@pytest.mark.parametrize("frame", ["stance", "world"])
+@pytest.mark.parametrize("method, options", [("capture_point", {}), ("hlip", {"gain": [0.8, 0.3922778]})])
+def test_orbit_laws_are_exact_in_3d_case1_with_the_commanded_step_width(method, options, frame):
+    """Capture point and a non-deadbeat H-LIP are written around the commanded period-two orbit."""
+    _, m = run("3d/case1", method, lateral_frame=frame, **options)
+    # measured: capture point 8.0e-14 / 5.5e-15, H-LIP with K_1 = 0.8 7.8e-14 / 3.3e-15
+    assert m.sse_true_x[0] <= 1e-12 and m.sse_true_y[0] <= 1e-12, (m.sse_true_x, m.sse_true_y)
+    assert m.step_width_error[0] <= 1e-12
+
+
+@pytest.mark.parametrize("method, options", [("capture_point", {}), ("hlip", {"gain": [0.8, 0.3922778]})])
+def test_orbit_laws_need_the_step_width_they_are_told(method, options):
+    """Told no step width, the law aims at the period-one orbit and misses the lateral sway."""
+    import dataclasses
+
+    from footplace.experiments.runner import build_batch, run_batch
+
+    batch = build_batch([load_scenario("3d/case1")], method, policy_options=options)
+    blind = make_policy(
+        method, robot=dataclasses.replace(batch.robot, step_width=0.0), n=1, axes=2, **options
+    )
+    m = evaluate(run_batch(dataclasses.replace(batch, policy=blind)), step_width=[0.2])
+    assert m.sse_true_x[0] <= 1e-12
+    # capture point: S (1 − tanh(τ/2)) = 6.78e-2 m/s, the error of the period-one offset; H-LIP 9.4e-2
+    assert m.sse_true_y[0] > 5e-2, m.sse_true_y
 
 
 @pytest.mark.parametrize("name", sorted(PAPER_MEASURED))

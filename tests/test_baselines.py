@@ -27,11 +27,19 @@ from footplace.control import (
     YouRegressionPolicy,
     make_policy,
 )
-from footplace.control.hlip import hlip_deadbeat_gain, hlip_step_matrices
+from footplace.control.capture_point import capture_point_offset
+from footplace.control.hlip import hlip_deadbeat_gain, hlip_step_matrices, hlip_sway_orbit
 from footplace.control.raibert import raibert_deadbeat_gain, raibert_fixed_point
 from footplace.control.variants import lowpass_lip_gain
 from footplace.errors import ConfigError, MeasurementError
-from footplace.models import end_velocity, periodic_gait, time_constant
+from footplace.models import (
+    end_velocity,
+    lateral_sway_velocity,
+    lateral_target_velocity,
+    periodic_gait,
+    propagate,
+    time_constant,
+)
 from footplace.sensing import Bias, SensorChain
 from footplace.sim import SagittalWalker
 
@@ -206,6 +214,62 @@ def test_capture_point_contracts_by_exp_minus_tau_per_step():
     error = log.velocity_final - vd
     ratio = np.exp(-0.5 / time_constant(heights))
     np.testing.assert_allclose(error[2:], ratio * error[1:-1], rtol=1e-9, atol=1e-14)
+
+
+def test_capture_point_lateral_offset_is_the_textbook_step_width_offset(rng):
+    """b = 2 T_c v̄ / (e^τ + 1) − w / (1 + e^τ) on the period-two orbit (mirrored), and β3 = 2w/(e^τ+1)²."""
+    heights, widths, mean = rng.uniform(0.6, 1.8, 6), rng.uniform(0.0, 0.4, 6), rng.uniform(-0.3, 0.3, 6)
+    t_c, step_time = time_constant(heights), 0.45
+    e = np.exp(step_time / t_c)
+    sway = lateral_sway_velocity(widths, step_time, t_c)
+    b = capture_point_offset(mean - sway, step_time, t_c, mean + sway)
+    np.testing.assert_allclose(b, 2 * t_c * mean / (e + 1) - widths / (1 + e), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        capture_point_offset(mean, step_time, t_c), 2 * t_c * mean / (e + 1), rtol=1e-12
+    )
+    policy = CapturePointPolicy(com_height=heights, step_time=step_time, step_width=widths, n=6, axes=2)
+    policy.plan(np.zeros((6, 2)), np.zeros((6, 2)), np.zeros((6, 2)), stance_side=np.ones(6))
+    np.testing.assert_allclose(policy.beta[:, 1, 2], 2 * widths / (e + 1) ** 2, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(policy.beta[:, 0, 2], 0.0)
+
+
+def test_capture_point_lands_on_the_period_two_orbit(rng):
+    """From a state on the lateral orbit the placement is the orbit's foothold, −s w/2 + T_c v̄ tanh(τ/2)."""
+    heights, widths, mean = rng.uniform(0.6, 1.8, 6), rng.uniform(0.0, 0.4, 6), rng.uniform(-0.3, 0.3, 6)
+    t_c, step_time = time_constant(heights), 0.5
+    side = np.where(rng.random(6) < 0.5, 1, -1)
+    y_p1 = periodic_gait(mean, step_time, t_c)[0]  # −T_c v̄ tanh(τ/2)
+    # step n (stance side s) on the orbit starts at y − p* = −s w/2 + y_P1, ẏ = v̄ + s S
+    y0, v0 = -side * widths / 2 + y_p1, mean + side * lateral_sway_velocity(widths, step_time, t_c)
+    target = lateral_target_velocity(mean, widths, -side, step_time, t_c)  # the end of step n+1
+    zeros = np.zeros(6)
+    for frame in ("stance", "world"):
+        policy = CapturePointPolicy(
+            com_height=heights, step_time=step_time, step_width=widths, n=6, axes=2, lateral_frame=frame
+        )
+        placement = policy.plan(
+            np.stack([zeros, y0], -1),
+            np.stack([zeros, v0], -1),
+            np.stack([zeros, target], -1),
+            stance_side=side,
+        )
+        # step n+1 (side −s) starts at s w/2 + y_P1: the foot lands at minus that from the COM
+        np.testing.assert_allclose(placement[:, 1], -(side * widths / 2 + y_p1), rtol=1e-12, atol=1e-15)
+
+
+def test_hlip_sway_orbit_is_a_fixed_point_of_its_step_map():
+    """Without double support X_w = [−w/2, −S]; with it, one H-LIP step maps −X_w (side flipped) to X_w."""
+    t_c = time_constant(np.array([0.8, 1.2, 1.5]))
+    widths = np.array([0.1, 0.2, 0.3])
+    x, v = hlip_sway_orbit(widths, 0.5, 0.0, t_c)
+    np.testing.assert_allclose(x, -widths / 2, rtol=1e-13)
+    np.testing.assert_allclose(v, -lateral_sway_velocity(widths, 0.5, t_c), rtol=1e-13)
+    t_s, t_d = 0.4, 0.1
+    x, v = hlip_sway_orbit(widths, t_s, t_d, t_c)
+    start_x, start_v = -x - widths, -v  # carried into the next step (mirrored: −X), the foot w further
+    end_x, end_v = propagate(start_x + start_v * t_d, start_v, t_s, t_c)  # double support, then single
+    np.testing.assert_allclose(end_x, x, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(end_v, v, rtol=1e-12, atol=1e-15)
 
 
 def test_you_fit_is_ordinary_least_squares_on_a_well_conditioned_window(rng):

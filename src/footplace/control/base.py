@@ -65,7 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 from footplace._validate import DEFAULT_LIMITS, ResourceLimits, positive_int, shown
 from footplace.control.knowledge import RobotKnowledge
 from footplace.errors import ConfigError, MeasurementError, UnknownNameError
-from footplace.models import nominal_alpha, nominal_beta, time_constant
+from footplace.models import lateral_sway_velocity, nominal_alpha, nominal_beta, time_constant
 
 __all__ = ["HOOK_NAMES", "NoOptions", "Policy", "StepRecord", "Touchdown", "check_measurement"]
 
@@ -376,6 +376,13 @@ class Policy(ABC):
         self.step_time = folded("step_time")
         self.gravity = robot.gravity
         self.t_c = time_constant(self.com_height, self.gravity)
+        width = np.zeros((self.n, self.axes))
+        if self.axes > 1:
+            width[:, 1] = robot.per_walker("step_width", self.n)
+        self.step_width = width.reshape(self.batch)
+        """w per folded entry [m]: the commanded step width on the lateral axis, 0 on the sagittal one."""
+        self.sway = lateral_sway_velocity(self.step_width, self.step_time, self.t_c)
+        """S per folded entry [m/s]: the period-two orbit's sway speed (0 on the sagittal axis)."""
         self._alpha0 = nominal_alpha(self.com_height, self.step_time, self.gravity)  # (n·d, 3)
         self._beta0 = nominal_beta(self.com_height, self.step_time, self.gravity)  # (n·d, 3)
         self.carry = np.tile(np.array([1.0, -1.0 if self._mirrored else 1.0][: self.axes]), self.n)
@@ -681,6 +688,26 @@ class Policy(ABC):
     def next_start(self, velocity_end: NDArray[np.float64]) -> NDArray[np.float64]:
         """The end velocity of step n in step n+1's frame: c · ẋ_f (see the module docstring)."""
         return self.carry * velocity_end if self._mirrored else velocity_end
+
+    def next_side(self) -> NDArray[np.float64]:
+        """σ per folded entry: the stance side of step n+1 as the policy's lateral frame sees it.
+
+        +1 on the mirrored lateral axis (every step looks like a left step
+        there), s_{n+1} = −s_n in the world frame, 0 on the sagittal axis.
+        During :meth:`place` (it reads :attr:`plan_side`).
+        """
+        return np.abs(self.plan_side) if self._mirrored else -self.plan_side
+
+    def orbit_start_velocity(self, vd: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The end velocity of step n, in step n+1's frame, on the orbit whose step n+1 ends at ẋ_d [m/s].
+
+        The period-two orbit of the commanded step width
+        (:func:`footplace.models.lateral_target_velocity`): step n+1 starts at
+        ẋ_d + 2σS and ends at ẋ_d, with S = :attr:`sway` and σ =
+        :meth:`next_side`; on the sagittal axis (S = 0) the period-one orbit,
+        which starts where it ends. During :meth:`place`.
+        """
+        return vd + 2 * self.next_side() * self.sway
 
     def lip_placement(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]

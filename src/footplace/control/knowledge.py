@@ -54,6 +54,15 @@ class RobotKnowledge:
             whether clamped or not (measured: the longest planned placement of
             any shipped scenario and controller is 1.45 m, at a fall). Set it to
             your robot's leg reach to have the policy itself respect it.
+        step_width: the commanded step width w of the gait the robot walks
+            [m], scalar or ``(n,)``: the lateral distance between consecutive
+            footholds at zero mean lateral velocity (3D; 0 on one axis). A
+            gait command, like ``step_time``; the end-of-step lateral targets
+            the robot commands alternate by ±(w / 2T_c) tanh(τ_s/2) around the
+            mean (:func:`footplace.models.lateral_target_velocity`), and a
+            controller whose law is written for an orbit
+            (``capture_point``, ``hlip``) needs w to know which period-two
+            orbit those targets belong to.
 
     Raises:
         ConfigError: a field is not a finite real number of its range:
@@ -68,12 +77,14 @@ class RobotKnowledge:
     filter_time_constant: ArrayLike = 0.0
     filter_sample_time: float = 0.001
     max_placement: float = 10.0
+    step_width: ArrayLike = 0.0
 
     def __post_init__(self) -> None:
         for name, check in (
             ("com_height", positive),
             ("step_time", positive),
             ("filter_time_constant", non_negative),
+            ("step_width", non_negative),
         ):
             value = check(f"model.{name}", getattr(self, name))
             if value.ndim > 1:
@@ -101,7 +112,7 @@ class RobotKnowledge:
         """
         sizes = {
             name: np.size(getattr(self, name))
-            for name in ("com_height", "step_time", "filter_time_constant")
+            for name in ("com_height", "step_time", "filter_time_constant", "step_width")
             if np.ndim(getattr(self, name)) == 1
         }
         distinct = set(sizes.values()) - {1}

@@ -118,9 +118,10 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
 def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
     """What the robots of ``scenarios`` know about themselves, one entry per walker.
 
-    The model COM height, the step time and the design values of the robot's
-    own estimator filter: its time constant is ``model.filter_time_constant``
-    where a scenario sets it (a wrong belief), else the sensor's own
+    The model COM height, the gait it is commanded to walk (step time and
+    step width) and the design values of the robot's own estimator filter:
+    its time constant is ``model.filter_time_constant`` where a scenario
+    sets it (a wrong belief), else the sensor's own
     ``sensor.lowpass_time_constant`` (a robot knows its own filter). It
     describes the lag in the estimate the controllers get: with a
     ``robot.state_estimator`` that undoes the filter (``lag_compensated``,
@@ -141,6 +142,7 @@ def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
             lambda s: 0.0 if s.robot.state_estimator != "lowpass" else believed_filter(s)
         ),
         filter_sample_time=sample_time,
+        step_width=col(lambda s: s.walker.step_width),
     )
 
 

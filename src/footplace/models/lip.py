@@ -32,6 +32,7 @@ __all__ = [
     "gait_rms",
     "lateral_gait_rms",
     "lateral_target_velocity",
+    "lateral_sway_velocity",
 ]
 
 GRAVITY = 9.81
@@ -266,9 +267,23 @@ def lateral_target_velocity(
         step_time: T [s].
         t_c: T_c [s].
     """
-    tau = np.asarray(step_time, dtype=float) / t_c
-    sway = np.asarray(step_width, dtype=float) / (2 * t_c) * np.tanh(tau / 2)
+    sway = lateral_sway_velocity(step_width, step_time, t_c)
     return np.asarray(velocity, dtype=float) - np.asarray(stance_side, dtype=float) * sway
+
+
+def lateral_sway_velocity(step_width: ArrayLike, step_time: ArrayLike, t_c: ArrayLike) -> NDArray[np.float64]:
+    """S = (w / 2T_c) tanh(τ_s / 2) [m/s]: the sway speed of the period-two orbit at the end of a step.
+
+    The zero-mean part of :func:`lateral_target_velocity`: a step with its
+    stance foot on side s ends at ẏ_f = v_y − s S and starts at v_y + s S.
+
+    Args:
+        step_width: w [m].
+        step_time: T [s].
+        t_c: T_c [s].
+    """
+    tau = np.asarray(step_time, dtype=float) / t_c
+    return np.asarray(step_width, dtype=float) / (2 * t_c) * np.tanh(tau / 2)
 
 
 def lateral_gait_rms(
@@ -283,14 +298,13 @@ def lateral_gait_rms(
         ``(rms_com_rel_stance [m], rms_velocity [m/s])``.
     """
     velocity, step_width = np.asarray(velocity, dtype=float), np.asarray(step_width, dtype=float)
-    tau = np.asarray(step_time, dtype=float) / t_c
     t = (np.arange(samples) + 0.5) / samples
     duration = np.asarray(step_time, dtype=float)[..., None] * t
     squares = []
     for side in (1.0, -1.0):
         y_mean, v_mean = periodic_gait(velocity, step_time, t_c)
         y0 = y_mean - side * step_width / 2
-        v0 = v_mean + side * step_width / (2 * t_c) * np.tanh(tau / 2)
+        v0 = v_mean + side * lateral_sway_velocity(step_width, step_time, t_c)
         y, v = propagate(
             np.asarray(y0)[..., None], np.asarray(v0)[..., None], duration, np.asarray(t_c)[..., None]
         )
