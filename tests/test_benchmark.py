@@ -302,3 +302,32 @@ def test_points_that_cannot_share_a_batch_are_planned_apart():
     assert sorted(len(t.points) for t in tasks) == [1, 1, 2]  # case1 and case2 share one
     for task in tasks:  # and every batch builds
         build_batch([p.scenario for p in task.points for _ in range(2)], "lip")
+
+
+def test_laws_that_are_lip_by_construction_are_shown_but_not_ranked():
+    """H-LIP without double support and ALIP on the point-mass momentum are LIP: marked, not ranked."""
+    from footplace.benchmark.report import _section
+
+    def score(value):
+        return {
+            "sse_true_median": value,
+            "sse_true_p90": value,
+            "sse_measured_median": value,
+            "convergence_median": 1.0,
+            "fall_rate": 0.0,
+            "bug_rate": 0.0,
+        }
+
+    scores = {
+        "lip": score(0.1),
+        "alip": score(0.1),
+        "hlip": score(0.1),
+        "online": score(0.01),
+        "raibert": score(1.0),
+    }
+    rows = {
+        line.split(" | ")[1]: line.split(" | ")[0].lstrip("| ")
+        for line in _section("t", scores).splitlines()[4:]
+    }
+    assert rows["`alip`"] == rows["`hlip`"] == "(= `lip`)"
+    assert (rows["`online`"], rows["`lip`"], rows["`raibert`"]) == ("1", "2", "3")

@@ -149,10 +149,13 @@ def _order(scores):
     )
 
 
-UNRANKED = {"hlip": "lip"}
+UNRANKED = {"hlip": "lip", "alip": "lip"}
 """Controllers shown but not ranked, and the one they equal: H-LIP without double
-support is algebraically the LIP policy (same placements to rounding), so
-ranking both would count one law twice."""
+support is algebraically the LIP policy (same placements to rounding), and so is
+ALIP while its angular momentum is the point-mass part z_c x̃̇ (the centroidal
+part needs an estimate the policy interface does not carry yet,
+:mod:`footplace.control.alip`); ranking them would count one law two or three
+times."""
 
 
 def _section(title, scores, extra=None):

@@ -7,7 +7,8 @@ controller, with each of the robot's state estimators (``[robot]
 state_estimator``: the same for every controller in a column — what the
 robot knows about itself is a property of the robot), planning once per
 step as the paper does and re-planning during the step. H-LIP without double
-support is algebraically the LIP policy: it is left out of the ranking.
+support, and ALIP on the point-mass angular momentum, are algebraically the
+LIP policy: they are left out (:data:`LEFT_OUT`).
 
 For each cell: the median over seeds of the true and the measured
 steady-state error (mean |ẋ_f − ẋ_d| over the last 10 steps, a fallen seed
@@ -38,7 +39,11 @@ NOISE_LEVELS = (20.0, 30.0, 40.0, 60.0)
 REPLAN = (0.0, 0.05)
 """Re-planning periods compared [s] (0: once per step); re-planning stops 50 ms before touchdown."""
 
-LEFT_OUT = {"hlip": "algebraically the LIP policy without double support"}
+LEFT_OUT = {
+    "hlip": "algebraically the LIP policy without double support",
+    "alip": "algebraically the LIP policy while its angular momentum is the point-mass part z_c x̃̇",
+}
+"""Controllers the study leaves out, and why: each would repeat the ``lip`` rows to rounding."""
 
 
 @dataclass(frozen=True)

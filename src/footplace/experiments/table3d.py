@@ -2,7 +2,8 @@
 
 :func:`run_table_3d` simulates the shipped ``3d/case1`` .. ``3d/case4``
 scenarios (the sensor chain of each case on both axes, a commanded step width
-of 0.2 m, alternating stance feet) with the fixed LIP and the paper's online
+of 0.2 m, alternating stance feet) with the fixed LIP, capture point (the
+model-based law written around the commanded orbit) and the paper's online
 policy, and :class:`Table3D` renders the per-axis steady-state errors and the
 step-width error.
 """
@@ -21,7 +22,7 @@ from footplace.experiments.tables import write_table_files
 __all__ = ["CASES_3D", "Table3D", "run_table_3d"]
 
 CASES_3D = ("3d/case1", "3d/case2", "3d/case3", "3d/case4")
-METHODS_3D = ("lip", "online")
+METHODS_3D = ("lip", "capture_point", "online")
 COLUMNS = (
     "sse_true_x",
     "sse_true_y",
@@ -73,7 +74,7 @@ def _fmt(value) -> str:
 
 
 def run_table_3d() -> Table3D:
-    """Simulate the four 3D cases with the fixed LIP and the online policy (one batch per method)."""
+    """Simulate the four 3D cases with each of :data:`METHODS_3D` (one batch per method)."""
     scenarios = tuple(load_scenario(name) for name in CASES_3D)
     widths = [s.walker.step_width for s in scenarios]
     metrics = {method: evaluate(simulate(scenarios, method), step_width=widths) for method in METHODS_3D}

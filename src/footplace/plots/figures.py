@@ -463,7 +463,7 @@ def figure_run(log, method: str, title: str, i: int = 0) -> Figure:
 def figure_table_3d(table) -> Figure:
     """The 3D study (:func:`footplace.experiments.run_table_3d`): per-axis steady-state errors.
 
-    One panel per axis; for each case, LIP and online side by side, the true
+    One panel per axis; for each case, the table's methods side by side, the true
     error as a filled bar and the measured one as a hollow bar on a log axis
     (an exact case is drawn at :data:`ERROR_FLOOR`).
     """
