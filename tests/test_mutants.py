@@ -170,6 +170,47 @@ def test_a_later_push_in_the_same_step_supersedes_the_earlier_one():
     assert m.recovery_time[0] == pytest.approx(6.5 - 5.3)  # from the later push, not 5.1
 
 
+def test_each_push_is_recovered_interrupted_or_failed_and_an_interruption_is_never_nan():
+    from footplace.experiments import Outcome, recoveries
+
+    log = simulate(load_scenario("case1").with_overrides(["walker.steps=30"]), "lip")
+    pushes = [[5.1, 8.1, 12.1]]  # [s]: in steps 10, 16 and 24
+    error = np.zeros(30)
+    error[10:18] = 0.05  # push 1 never settles before push 2; push 2 is back at the end of step 18 (9.5 s)
+    error[24:] = 0.05  # push 3 never settles: the run ends
+    log = with_errors(log, error[:, None, None])
+    outcomes = [(r.outcome, pytest.approx(r.duration)) for r in recoveries(log, pushes)]
+    assert outcomes == [
+        (Outcome.INTERRUPTED, 8.1 - 5.1),  # watched until push 2
+        (Outcome.RECOVERED, 9.5 - 8.1),
+        (Outcome.FAILED, 15.0 - 12.1),  # watched until the end of the run
+    ]
+    m = evaluate(log, events=pushes)
+    assert (m.recovered_events[0], m.interrupted_events[0], m.failed_events[0]) == (1, 1, 1)
+    assert np.isnan(m.recovery_time[0])  # a failed recovery: never recovered
+    error[25:] = 0.0  # push 3 back at the end of step 25 (13 s)
+    m = evaluate(with_errors(log, error[:, None, None]), events=pushes)
+    assert (m.recovered_events[0], m.interrupted_events[0], m.failed_events[0]) == (2, 1, 0)
+    assert m.recovery_time[0] == pytest.approx(9.5 - 8.1)  # the interrupted push is left out, not NaN
+    down = log.status.copy()
+    down[27:] = 1  # fell in step 27, after push 3
+    fell = recoveries(dataclasses.replace(with_errors(log, error[:, None, None]), status=down), pushes)
+    assert [r.outcome for r in fell] == [Outcome.INTERRUPTED, Outcome.RECOVERED, Outcome.FELL]
+
+
+def test_recoveries_default_to_the_pushes_the_log_records():
+    from footplace.experiments import build_batch, recoveries, run_batch
+
+    scenario = load_scenario("case1").with_overrides(
+        ["walker.steps=30", "disturbance.push_count=2", "disturbance.push_velocity=0.3"]
+    )
+    batch = build_batch([scenario], "lip")
+    log = run_batch(batch)
+    np.testing.assert_array_equal(log.push_times, batch.push_times)
+    assert [r.time for r in recoveries(log)] == list(batch.push_times[0])
+    assert evaluate(log).recovered_events[0] == 2  # the deadbeat LIP recovers from both
+
+
 # -- metrics: step width -------------------------------------------------------------------------------
 
 

@@ -283,17 +283,31 @@ def run(scenarios, method, seeds=None):
 
 
 def test_push_sweep_recovers_where_online_lag_does_not():
-    """push_3x0p3, 20 seeds. Measured: online_robust re-settles within ±1 cm/s after every push
-    on 12 seeds (median 3.4 s, worst 4.5 s; 2 of the other 8 have pushes 1-2 steps apart, which
-    no policy planning one step ahead can settle between), online_lag on 1; median true
-    steady-state error 1.9e-3 vs 4.2e-2 m/s."""
+    """push_3x0p3, 20 seeds, 60 pushes, judged push by push. Measured: online_robust recovers
+    from 50 (median 3.2 s, worst 4.5 s) and never fails; the next push interrupts the other 10,
+    each after at most 3.2 s, less than its worst completed recovery. online_lag recovers from 21
+    (median 8.2 s), is interrupted on 29 and fails on 10; median true steady-state error 1.9e-3
+    vs 4.2e-2 m/s."""
+    from footplace.experiments import Outcome, recoveries
+
     scenario = load_scenario("sweeps/push_3x0p3")
-    robust = run([scenario] * 20, "online_robust", seeds=range(20))
-    lag = run([scenario] * 20, "online_lag", seeds=range(20))
-    recovered = np.isfinite(robust.recovery_time)
-    assert recovered.sum() >= 10 and np.isfinite(lag.recovery_time).sum() <= 3
-    assert np.median(robust.recovery_time[recovered]) < 4.0
-    assert np.max(robust.recovery_time[recovered]) < 5.5
+
+    def pushes(method):
+        batch = build_batch([scenario] * 20, method, seeds=range(20))
+        log = run_batch(batch)
+        return evaluate(log), [r for r in recoveries(log) if r.kind == "push"]
+
+    robust, robust_pushes = pushes("online_robust")
+    lag, lag_pushes = pushes("online_lag")
+    assert len(robust_pushes) == len(lag_pushes) == 60
+    done = [r.duration for r in robust_pushes if r.outcome == Outcome.RECOVERED]
+    cut = [r.duration for r in robust_pushes if r.outcome == Outcome.INTERRUPTED]
+    assert len(done) >= 45 and len(done) + len(cut) == 60  # none failed, none fell
+    assert np.median(done) < 4.0 and max(done) < 5.0
+    assert max(cut) < max(done)  # an interrupted push had less time than the slowest recovery took
+    assert np.isfinite(robust.recovery_time).all()  # no walker's worst recovery is NaN
+    lag_done = [r for r in lag_pushes if r.outcome == Outcome.RECOVERED]
+    assert len(lag_done) <= 30 and sum(r.outcome == Outcome.FAILED for r in lag_pushes) >= 5
     assert np.median(robust.sse_true) < 0.2 * np.median(lag.sse_true)
     assert not robust.fell.any()
 

@@ -254,7 +254,7 @@ def _simulate(args) -> int:
         render = check_render_target(args.render)
     else:
         render = None
-    from footplace.experiments import evaluate, load_scenario, simulate
+    from footplace.experiments import evaluate, load_scenario, recoveries, simulate
     from footplace.models import nominal_alpha, nominal_beta
 
     steps_csv = _check_output_file("--steps-csv", args.steps_csv) if args.steps_csv else None
@@ -287,6 +287,8 @@ def _simulate(args) -> int:
         "alpha0": nominal_alpha(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "beta0": nominal_beta(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "steps": scenario.walker.steps,
+        "recovery_time": metrics["recovery_time"],
+        "recoveries": [r.to_dict() for r in recoveries(log) if r.walker == 0],
     }
     if scenario.walker.axes > 1:  # per axis, next to the fields above (their norm over the axes)
         for key in ("sse_true_x", "sse_true_y", "sse_measured_x", "sse_measured_y", "step_width_error"):
@@ -359,11 +361,22 @@ def _print_result(result: dict, scenario, log) -> None:
             else []
         ),
         ("placement_error", metric("placement_error", "m")),
+        *([("recoveries", _recoveries_line(result["recoveries"]))] if result["recoveries"] else []),
         ("alpha", f"{_vector(result['alpha'])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"),
         ("beta", f"{_vector(result['beta'])}  [s, s, m]; nominal {_vector(result['beta0'])}"),
     ]
     for key, value in rows:
         print(f"{key:>18}: {value}")
+
+
+def _recoveries_line(events: list[dict]) -> str:
+    """One line for ``simulate``: each push or command change, its outcome and time [s]."""
+    words = {"recovered": "recovered in", "interrupted": "interrupted after", "failed": "not recovered in"}
+    parts = []
+    for e in events:
+        outcome = words.get(e["outcome"], e["outcome"] + " after")
+        parts.append(f"{e['kind']} at {e['time']:.3g} s: {outcome} {e['duration']:.3g} s")
+    return "; ".join(parts)
 
 
 def _check_output_file(flag: str, value: str) -> Path:

@@ -1,7 +1,7 @@
 """Experiments: scenarios from TOML, batched runs, metrics, Table I (layer 6)."""
 
 from footplace.experiments.calibrate import Calibration, calibrate_lowpass
-from footplace.experiments.metrics import Metrics, evaluate, settle_time
+from footplace.experiments.metrics import Metrics, Outcome, Recovery, evaluate, recoveries, settle_time
 from footplace.experiments.runner import Batch, build_batch, robot_knowledge, run_batch, simulate, stream_seed
 from footplace.experiments.scenario import (
     CommandSpec,
@@ -30,6 +30,8 @@ __all__ = [
     "DisturbanceSpec",
     "Metrics",
     "ModelSpec",
+    "Outcome",
+    "Recovery",
     "Scenario",
     "SensorSpec",
     "TableOne",
@@ -42,6 +44,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "parse_override",
+    "recoveries",
     "run_table_one",
     "settle_time",
     "simulate",

@@ -11,6 +11,7 @@ run) are NaN in the arrays and ``null`` in JSON.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
@@ -18,7 +19,16 @@ from footplace.errors import ConfigError
 from footplace.sim import StepLog
 from footplace.sim.episode import require_pandas
 
-__all__ = ["MIN_TAIL", "Metrics", "check_run_length", "evaluate", "settle_time"]
+__all__ = [
+    "MIN_TAIL",
+    "Metrics",
+    "Outcome",
+    "Recovery",
+    "check_run_length",
+    "evaluate",
+    "recoveries",
+    "settle_time",
+]
 
 STEADY_STEPS = 10
 """Steps at the end of a run over which the steady-state error is averaged."""
@@ -41,8 +51,11 @@ class Metrics:
             p_ideal from the true state and true model (eq. (9)) [m].
         rms_velocity_error: RMS of the true ẋ_f − ẋ_d over the whole run [m/s].
         recovery_time: longest time from a push or command change until the
-            true error re-enters ±1 cm/s for good (before the next event) [s];
-            0 without events, NaN if it never recovered.
+            true error re-entered ±1 cm/s for good, over the events that
+            recovered before the next one (:func:`recoveries`) [s]; 0 without
+            events; NaN if an event never recovered by the end of the run
+            (:attr:`Outcome.FAILED`) or the walker fell. An event the next one
+            interrupted is not in it: it is counted in ``interrupted_events``.
         max_placement: largest |planned placement| of the run [m].
         fell: the walker fell (or was frozen for a non-finite placement).
         sse_true_x, sse_true_y: :attr:`sse_true` of the sagittal and lateral axis [m/s].
@@ -51,6 +64,10 @@ class Metrics:
             realized step width w = s_n (y_n − y_{n+1} + v̄_y T) (footholds y in
             the step frame, s_n the stance side, v̄_y the mean lateral target)
             against the commanded one [m]; NaN for a sagittal run.
+        recovered_events, interrupted_events, failed_events: how many of the
+            walker's pushes and command changes recovered, were interrupted by
+            the next event first, or never recovered to the end of the run
+            (:class:`Outcome`); NaN if the walker fell.
     """
 
     sse_true: np.ndarray
@@ -66,6 +83,9 @@ class Metrics:
     sse_measured_x: np.ndarray
     sse_measured_y: np.ndarray
     step_width_error: np.ndarray
+    recovered_events: np.ndarray
+    interrupted_events: np.ndarray
+    failed_events: np.ndarray
 
     def to_pandas(self):
         """One row per walker (``walker`` 0 .. n−1), one column per metric; NaN where undefined.
@@ -143,7 +163,8 @@ def evaluate(
     Args:
         log: the run.
         events: optional ``(n, k)`` event times [s] (pushes; inf pads);
-            command changes are found from the target schedule itself.
+            default: the pushes the log records (``log.push_times``). Command
+            changes are found from the target schedule itself.
         step_width: commanded step width per walker ``(n,)`` [m] (3D runs).
 
     Raises:
@@ -173,7 +194,11 @@ def evaluate(
         * nan_if_fell
     )
     rms = np.sqrt(np.mean(np.sum(err_true**2, axis=-1), axis=0)) * nan_if_fell
-    recovery = _recovery(log, norm_true, events, tolerance) * nan_if_fell
+    if events is None:
+        events = log.push_times
+    counts, recovery = _recovery_summary(_recoveries(log, norm_true, events, tolerance), n)
+    recovery = recovery * nan_if_fell
+    counts = counts * nan_if_fell[:, None]  # (n, 3)
     lateral = np.full(n, np.nan)
     return Metrics(
         sse_true=sse_true,
@@ -189,6 +214,9 @@ def evaluate(
         sse_measured_x=sse_axes_meas[:, 0],
         sse_measured_y=sse_axes_meas[:, 1] if d > 1 else lateral,
         step_width_error=_step_width_error(log, step_width, steady_steps) * nan_if_fell if d > 1 else lateral,
+        recovered_events=counts[:, Outcome.RECOVERED],
+        interrupted_events=counts[:, Outcome.INTERRUPTED],
+        failed_events=counts[:, Outcome.FAILED],
     )
 
 
@@ -215,32 +243,124 @@ def _step_width_error(log, step_width, steady_steps):
     return np.mean(np.abs(widths - np.broadcast_to(step_width, (n,))), axis=0)
 
 
-def _recovery(log, err_true, events, tolerance):
-    """Worst recovery time per walker; see :attr:`Metrics.recovery_time`.
+class Outcome(IntEnum):
+    """How the recovery after an event (a push or a command change) ended."""
 
-    Events: each run of consecutive target changes counts once, from the
-    start of the step whose target is the run's last (a ramp recovers from
-    its end); a push at time t counts from t, on the step it happens in.
+    RECOVERED = 0
+    """The true error re-entered the band for good before the next event (or the end of the run)."""
+    INTERRUPTED = 1
+    """The next event came first: the error had not re-entered the band for good by then."""
+    FAILED = 2
+    """The error had not re-entered the band for good by the end of the run (no later event)."""
+    FELL = 3
+    """The walker fell before it recovered."""
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """The recovery after one event of one walker.
+
+    Attributes:
+        walker: the walker's index.
+        kind: ``"push"`` or ``"command"`` (the start of the step whose target
+            ends a run of command changes: a ramp counts once, from its end).
+        time: when the event happened [s].
+        step: the step it happened in (0-based).
+        outcome: :class:`Outcome`.
+        duration: for :attr:`Outcome.RECOVERED`, the time from the event to
+            the step end after which the true error stayed within the band
+            until the next event [s]; otherwise the time the walker was
+            watched without recovering (until the next event, the end of the
+            run, or the end of the step it fell in), a lower bound.
     """
-    steps, n = err_true.shape
+
+    walker: int
+    kind: str
+    time: float
+    step: int
+    outcome: Outcome
+    duration: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the outcome by name (``"recovered"``, ``"interrupted"``, ``"failed"``, ``"fell"``)."""
+        return {
+            "kind": self.kind,
+            "time": self.time,
+            "step": self.step,
+            "outcome": self.outcome.name.lower(),
+            "duration": self.duration,
+        }
+
+
+def recoveries(log: StepLog, events=None, tolerance: float = TOLERANCE) -> tuple[Recovery, ...]:
+    """The recovery after every push and command change of every walker, in walker and time order.
+
+    Each event is watched from the step it happens in to the step of the
+    next event (a later event in the same step interrupts it at once), or to
+    the end of the run; within that window the true error |ẋ_f − ẋ_d| must
+    re-enter ±``tolerance`` and stay there (:func:`settle_time`).
+
+    Args:
+        log: the run.
+        events: ``(n, k)`` push times [s], inf-padded; default ``log.push_times``.
+        tolerance: the band [m/s].
+    """
+    err_true = _norm(log.velocity_final - log.target_velocity)
+    return _recoveries(log, err_true, log.push_times if events is None else events, tolerance)
+
+
+def _events(log, events):
+    """Per walker, the sorted ``(step, time [s], kind)`` of its command changes and pushes."""
+    steps, n = log.velocity_final.shape[:2]
     step_time = log.time_end[0]
     changed = np.zeros((steps, n), bool)
     target = log.target_velocity[..., 0]  # the sagittal command (the lateral target alternates by design)
     changed[1:] = target[1:] != target[:-1]
     settles = changed & ~np.roll(np.append(changed, np.zeros((1, n), bool), axis=0), -1, axis=0)[:steps]
-    worst = np.zeros(n)
+    out = []
     for i in range(n):
-        marks = [(int(s), s * step_time) for s in np.flatnonzero(settles[:, i])]
+        marks = [(int(s), s * step_time, "command") for s in np.flatnonzero(settles[:, i])]
         if events is not None:
             times = np.asarray(events, dtype=float)[i]
-            marks += [(min(int(t // step_time), steps - 1), float(t)) for t in times[np.isfinite(times)]]
-        marks.sort()
-        for j, (step, t) in enumerate(marks):
-            stop = marks[j + 1][0] if j + 1 < len(marks) else steps
-            if stop <= step:
-                continue  # a later event in the same step supersedes this one
-            settled = settle_time(err_true[:, i : i + 1], log.time_end, step, stop, tolerance)[0]
-            worst[i] = max(worst[i], settled - t) if np.isfinite(settled) else np.nan
-            if np.isnan(worst[i]):
-                break
-    return worst
+            marks += [
+                (min(int(t // step_time), steps - 1), float(t), "push") for t in times[np.isfinite(times)]
+            ]
+        out.append(sorted(marks, key=lambda m: (m[1], m[0])))
+    return out
+
+
+def _recoveries(log, err_true, events, tolerance):
+    """:func:`recoveries` from the ``(steps, n)`` true error norm."""
+    steps = err_true.shape[0]
+    down = log.fall_step  # (n,), −1 if it kept walking
+    out = []
+    for i, marks in enumerate(_events(log, events)):
+        for j, (step, t, kind) in enumerate(marks):
+            following = marks[j + 1] if j + 1 < len(marks) else None
+            stop = following[0] if following is not None else steps
+            if 0 <= down[i] < stop:  # fell in the window (or before it)
+                outcome, duration = Outcome.FELL, max(float(log.time_end[down[i]]) - t, 0.0)
+            elif stop <= step:  # a later event in the same step
+                outcome, duration = Outcome.INTERRUPTED, following[1] - t
+            else:
+                settled = settle_time(err_true[:, i : i + 1], log.time_end, step, stop, tolerance)[0]
+                if np.isfinite(settled):
+                    outcome, duration = Outcome.RECOVERED, float(settled) - t
+                elif following is not None:
+                    outcome, duration = Outcome.INTERRUPTED, following[1] - t
+                else:
+                    outcome, duration = Outcome.FAILED, float(log.time_end[-1]) - t
+            out.append(Recovery(i, kind, float(t), int(step), outcome, float(duration)))
+    return tuple(out)
+
+
+def _recovery_summary(records, n):
+    """Per walker: each :class:`Outcome`'s count ``(n, 4)`` and :attr:`Metrics.recovery_time` ``(n,)``."""
+    counts = np.zeros((n, len(Outcome)))
+    worst = np.zeros(n)
+    for r in records:
+        counts[r.walker, r.outcome] += 1
+        if r.outcome == Outcome.RECOVERED:
+            worst[r.walker] = max(worst[r.walker], r.duration)
+    worst[counts[:, Outcome.FAILED] > 0] = np.nan
+    return counts, worst

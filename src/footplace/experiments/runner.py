@@ -9,6 +9,7 @@ same numbers alone or in any batch.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -307,8 +308,9 @@ def simulate(scenarios, method: str, *, seeds=None, trace=False, policy_options=
 def run_batch(batch: Batch, *, trace=False) -> StepLog:
     """Run a batch from :func:`build_batch` (its pushes and lost records included).
 
-    The log carries the backend's oracle placement where it has one (the LIP
-    walker: eq. (9) from the true state and model).
+    The log carries the push times (``StepLog.push_times``) and the backend's
+    oracle placement where it has one (the LIP walker: eq. (9) from the true
+    state and model).
     """
     log = run_episode(
         batch.backend,
@@ -322,6 +324,7 @@ def run_batch(batch: Batch, *, trace=False) -> StepLog:
         replan_lead=batch.replan_lead,
         trace=trace,
     )
+    log = dataclasses.replace(log, push_times=np.array(batch.push_times, dtype=float))
     oracle = getattr(batch.backend, "ideal_placement", None)
     if oracle is None:
         return log

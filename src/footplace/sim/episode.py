@@ -97,6 +97,9 @@ class StepLog:
             the robot's reach (``RobotKnowledge.max_placement``) and scaled
             back to it, ``(steps, n)`` (any re-plan of the step counts); None
             for a policy that does not report it.
+        push_times: when the run's pushes began, ``(n, k)`` [s], sorted,
+            inf-padded; None where the caller did not record them (the
+            backend owns its pushes: the experiment runner adds them).
     """
 
     time_end: NDArray[np.float64]
@@ -119,6 +122,7 @@ class StepLog:
     placement_ideal: NDArray[np.float64] | None = None
     trace: TickTrace | None = None
     placement_clamped: NDArray[np.bool_] | None = None
+    push_times: NDArray[np.float64] | None = None
 
     @property
     def axes(self) -> int:
