@@ -51,3 +51,24 @@ def test_a_policy_believing_a_wrong_filter_is_configurable():
     err_right = evaluate(simulate(right, "online_lag")).row(0)["sse_true"]
     err_wrong = evaluate(simulate(wrong, "online_lag")).row(0)["sse_true"]
     assert err_right < 1e-3 < err_wrong
+
+
+def test_the_recovery_table_counts_every_push_once_and_writes_no_nan(tmp_path):
+    import json
+
+    from footplace.experiments.recovery import run_recovery_table
+
+    table = run_recovery_table(["sweeps/push_3x0p3"], methods=["lip", "online_robust"], seeds=4)
+    by = {r["method"]: r for r in table.rows}
+    for row in table.rows:
+        assert row["pushes"] == 12  # 3 pushes × 4 seeds
+        assert row["recovered"] + row["interrupted"] + row["failed"] + row["fell"] == 12
+    # LIP's Case 2 error (8.8e-2 m/s, the filter's lag) never enters ±1 cm/s: no push recovers
+    assert by["lip"]["recovered"] == 0 and by["lip"]["recovery_median"] is None
+    assert by["online_robust"]["recovered"] >= 8 and by["online_robust"]["failed"] == 0
+    text = table.to_markdown()
+    assert "### `sweeps/push_3x0p3`" in text and "| `online_robust` | 12 |" in text
+    files = table.write(tmp_path)
+    assert sorted(f.name for f in files) == ["recovery.csv", "recovery.json", "recovery.md"]
+    assert "NaN" not in (tmp_path / "recovery.json").read_text()
+    json.loads((tmp_path / "recovery.json").read_text())

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from footplace.benchmark.tasks import BOOLEAN_METRICS, METRICS, normalize
+from footplace.control import SAME_AS_LIP
 
 __all__ = ["PAPER_CASES", "leaderboard", "quantile", "summarize", "tidy_table"]
 
@@ -149,13 +150,10 @@ def _order(scores):
     )
 
 
-UNRANKED = {"hlip": "lip", "alip": "lip"}
-"""Controllers shown but not ranked, and the one they equal: H-LIP without double
-support is algebraically the LIP policy (same placements to rounding), and so is
-ALIP while its angular momentum is the point-mass part z_c x̃̇ (the centroidal
-part needs an estimate the policy interface does not carry yet,
-:mod:`footplace.control.alip`); ranking them would count one law two or three
-times."""
+UNRANKED = dict.fromkeys(SAME_AS_LIP, "lip")
+"""Controllers shown but not ranked, and the one they equal
+(:data:`footplace.control.SAME_AS_LIP`): ranking them would count one law
+several times."""
 
 
 def _section(title, scores, extra=None):

@@ -10,7 +10,7 @@ from footplace.control.knowledge import RobotKnowledge
 from footplace.control.lip import LipPolicy
 from footplace.control.online import OnlineEstimationPolicy, OnlineOptions, VelocityMapOptions
 from footplace.control.raibert import RaibertOptions, RaibertPolicy
-from footplace.control.registry import POLICIES, make_policy
+from footplace.control.registry import POLICIES, SAME_AS_LIP, make_policy
 from footplace.control.robust import OnlineRobustPolicy, RobustOptions
 from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy, RlsOptions
 from footplace.control.you import YouAlphaOptions, YouOptions, YouRegressionPolicy, YouWithVelocityMapPolicy
@@ -19,6 +19,7 @@ __all__ = [
     "DEFAULT_LIMITS",
     "HOOK_NAMES",
     "POLICIES",
+    "SAME_AS_LIP",
     "ResourceLimits",
     "AlipPolicy",
     "CapturePointPolicy",

@@ -37,7 +37,14 @@ from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
 from footplace.errors import ConfigError, UnknownNameError
 
-__all__ = ["ENTRY_POINT_GROUP", "POLICIES", "available_policies", "make_policy", "resolve_policy"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "POLICIES",
+    "SAME_AS_LIP",
+    "available_policies",
+    "make_policy",
+    "resolve_policy",
+]
 
 ENTRY_POINT_GROUP = "footplace.policies"
 """The entry-point group under which packages register their controllers."""
@@ -57,6 +64,17 @@ POLICIES: dict[str, type[Policy]] = {
     AlipPolicy.name: AlipPolicy,
 }
 """The built-in controllers by name, in the order ``footplace controllers`` lists them."""
+
+SAME_AS_LIP: dict[str, str] = {
+    "hlip": "without double support (its default) H-LIP's deadbeat law is algebraically eq. (9)",
+    "alip": "ALIP on the point-mass angular momentum z_c x̃̇ is eq. (2) then eq. (9) written in momentum",
+}
+"""Built-in controllers that, with their default options, are the ``lip`` policy to rounding, and why.
+
+Tables show them marked as ``lip`` (the benchmark leaderboard) or leave them
+out (the noise study, the recovery table) rather than count one law several
+times. ALIP leaves this list when a centroidal angular-momentum estimate
+reaches the policy interface."""
 
 
 def _plugin_entry_points() -> dict:

@@ -2,6 +2,7 @@
 
 from footplace.experiments.calibrate import Calibration, calibrate_lowpass
 from footplace.experiments.metrics import Metrics, Outcome, Recovery, evaluate, recoveries, settle_time
+from footplace.experiments.recovery import RecoveryTable, run_recovery_table
 from footplace.experiments.runner import Batch, build_batch, robot_knowledge, run_batch, simulate, stream_seed
 from footplace.experiments.scenario import (
     CommandSpec,
@@ -32,6 +33,7 @@ __all__ = [
     "ModelSpec",
     "Outcome",
     "Recovery",
+    "RecoveryTable",
     "Scenario",
     "SensorSpec",
     "TableOne",
@@ -45,6 +47,7 @@ __all__ = [
     "load_scenario",
     "parse_override",
     "recoveries",
+    "run_recovery_table",
     "run_table_one",
     "settle_time",
     "simulate",

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from footplace.control import POLICIES
+from footplace.control import POLICIES, SAME_AS_LIP
 from footplace.experiments.metrics import evaluate
 from footplace.experiments.runner import simulate
 from footplace.experiments.scenario import load_scenario
@@ -39,10 +39,7 @@ NOISE_LEVELS = (20.0, 30.0, 40.0, 60.0)
 REPLAN = (0.0, 0.05)
 """Re-planning periods compared [s] (0: once per step); re-planning stops 50 ms before touchdown."""
 
-LEFT_OUT = {
-    "hlip": "algebraically the LIP policy without double support",
-    "alip": "algebraically the LIP policy while its angular momentum is the point-mass part z_c x̃̇",
-}
+LEFT_OUT = SAME_AS_LIP
 """Controllers the study leaves out, and why: each would repeat the ``lip`` rows to rounding."""
 
 
