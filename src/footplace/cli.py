@@ -296,7 +296,7 @@ def _simulate(args) -> int:
     if steps_csv is not None:
         from footplace.experiments.export import write_steps_csv
 
-        write_steps_csv(log, steps_csv)
+        write_steps_csv(log, steps_csv, step_width=scenario.walker.step_width)
     if plot is not None:
         from footplace.plots import figure_run
 
