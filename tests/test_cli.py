@@ -51,6 +51,14 @@ def test_user_errors_print_one_line_and_exit_2(argv, needle, capsys):
     assert err.count("\n") == 1 and "Traceback" not in err
 
 
+def test_noise_study_refuses_an_unknown_part_before_any_work(tmp_path, capsys):
+    out = tmp_path / "noise"
+    assert main(["noise-study", "--part", "nope", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "--part='nope'" in captured.err and captured.err.count("\n") == 1
+    assert captured.out == "" and not out.exists()
+
+
 def test_malformed_toml_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("walker = [")

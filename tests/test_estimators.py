@@ -142,6 +142,7 @@ def test_noise_study_table_ranks_within_each_estimator(tmp_path):
         estimators=("lowpass", "kalman"),
         replan=(0.0,),
         methods=("lip", "capture_point"),
+        parts=("levels",),
     )
     by = {(r["estimator"], r["method"]): r for r in study.rows}
     assert len(study.rows) == 4
@@ -152,3 +153,103 @@ def test_noise_study_table_ranks_within_each_estimator(tmp_path):
     assert "### 40 dB, once per step" in text and "| `lip` |" in text and "(1)" in text and "(2)" in text
     files = study.write(tmp_path)
     assert sorted(f.name for f in files) == ["noise.csv", "noise.json", "noise.md"]
+
+
+# -- the bias-estimating Kalman filter and the walker's process noise (issue 14) ------------------
+
+
+def test_kalman_bias_learns_a_com_bias_the_plain_kalman_cannot_see():
+    """Case 4's −1 cm bias at 40 dB, re-planned: with the bias in its state the error is the no-bias one."""
+    sets = ("sensor.snr_db=40.0", "walker.replan_period=0.05", "walker.replan_lead=0.05")
+    plain_biased, _ = sse(case2("kalman", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=4)
+    clean, _ = sse(case2("kalman_bias", *sets), "lip", seeds=4)
+    biased, _ = sse(case2("kalman_bias", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=4)
+    assert plain_biased > 0.05  # measured 7.3e-2: the bias becomes a velocity error
+    assert biased < 1.05 * clean  # measured: 1.3987e-3 both, to 5 digits
+    assert biased < 2e-3
+
+
+def test_kalman_bias_estimate_converges_to_the_reading_offset():
+    """Exact LIP, noisy sensors: b̂ → the bias within the first steps, from the time-varying start."""
+    scenario = case2("kalman_bias", "sensor.snr_db=60.0", "sensor.com_position_bias=-0.01", "walker.steps=20")
+    from footplace.experiments import build_batch, run_batch
+
+    batch = build_batch([scenario], "lip")
+    run_batch(batch)
+    estimate = batch.sensor.stages[-1].bias_estimate
+    assert estimate[0, 0] == pytest.approx(-0.01, abs=5e-4)  # measured −0.00995
+
+
+def test_a_steady_state_bias_filter_would_take_far_longer(monkeypatch):
+    """The docstring's claim: started at P_∞ (no prior on the bias) the filter has not learned it in 10 s."""
+    from footplace.experiments import build_batch, run_batch
+
+    monkeypatch.setattr(LipKalman, "BIAS_PRIOR_STD", 0.0)
+    scenario = case2("kalman_bias", "sensor.snr_db=60.0", "sensor.com_position_bias=-0.01", "walker.steps=20")
+    batch = build_batch([scenario], "lip")
+    run_batch(batch)
+    assert abs(batch.sensor.stages[-1].bias_estimate[0, 0]) < 0.005  # measured −0.0029 after 10 s
+
+
+def test_kalman_steady_state_solves_the_riccati_equation_with_and_without_the_bias():
+    from footplace.sensing.estimators import _KalmanModel, _steady_state
+
+    for bias_std in (None, 1e-4, 1e-2):
+        model = _KalmanModel(
+            1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 7.5e-4, 4.3e-3, 0.001, 0.1, 1e-9, bias_std
+        )
+        gain, posterior = _steady_state(model, 4000)
+        f, h, q, r = model.f, model.h, model.q, model.r
+        pred = f @ posterior @ f.T + q
+        again = pred - pred @ h.T @ np.linalg.solve(h @ pred @ h.T + r, h @ pred)
+        np.testing.assert_allclose(again, posterior, rtol=0, atol=1e-12 * np.abs(posterior).max())
+        np.testing.assert_allclose(
+            gain, pred @ h.T @ np.linalg.inv(h @ pred @ h.T + r), rtol=1e-9, atol=1e-15
+        )
+
+
+def test_newton_agrees_with_the_plain_recursion_where_both_settle():
+    from footplace.sensing.estimators import _KalmanModel, _steady_state
+
+    model = _KalmanModel(
+        1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 7.5e-4, 4.3e-3, 0.001, 0.1, 1e-9, 1e-2
+    )
+    slow, _ = _steady_state(model, 200_000)  # the recursion settles (measured: after 43 000 samples)
+    fast, _ = _steady_state(model, 4000)  # Newton from where 4000 samples left it
+    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+
+
+def test_walker_process_noise_is_a_white_acceleration_of_the_stated_size():
+    """σ_w = 0.5 m/s² for 100 ticks: the velocity spread is σ_w dt √100 (the LIP's coupling adds a little)."""
+    n, sigma = 4000, 0.5
+    quiet, noisy = LipWalker(n=n, initial_velocity=0.3), LipWalker(n=n, initial_velocity=0.3)
+    noisy.set_process_noise(sigma, seeds=range(n))
+    for walker in (quiet, noisy):
+        sensor = SensorChain([], 0.001)
+        walker.reset(sensor)
+        walker.advance(100, np.zeros((n, 1)), sensor)
+    spread = np.std(noisy.state().velocity - quiet.state().velocity)
+    assert spread == pytest.approx(sigma * 0.001 * 10, rel=0.05)  # measured 3.0 % above
+
+
+def test_walker_process_noise_is_per_walker_and_repeats():
+    scenario = case2("kalman", "walker.acceleration_std=0.2", "walker.steps=20")
+    alone = simulate([scenario], "lip", seeds=[7])
+    pair = simulate([scenario, scenario], "lip", seeds=[3, 7])
+    np.testing.assert_array_equal(alone.velocity_final[:, 0], pair.velocity_final[:, 1])
+    assert not np.allclose(pair.velocity_final[:, 0], pair.velocity_final[:, 1])
+    np.testing.assert_array_equal(simulate([scenario], "lip", seeds=[7]).velocity_final, alone.velocity_final)
+    quiet = simulate([case2("kalman", "walker.steps=20")], "lip", seeds=[7])
+    assert np.abs(quiet.velocity_final - alone.velocity_final).max() > 1e-3
+
+
+def test_process_noise_and_bias_filter_settings_are_checked():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("case2").with_overrides(["walker.acceleration_std=-0.1"])
+    assert info.value.field == "walker.acceleration_std"
+    with pytest.raises(ConfigError) as info:
+        load_scenario("mujoco/3d_nominal_v03").with_overrides(["walker.acceleration_std=0.1"])
+    assert info.value.field == "walker.acceleration_std"
+    with pytest.raises(ConfigError) as info:
+        load_scenario("case2").with_overrides(["robot.kalman_bias_std=0.0"])
+    assert info.value.field == "robot.kalman_bias_std"

@@ -19,8 +19,15 @@ TICKS = int(round(STEP_TIME / DT))
 
 
 def log_arrays(log: StepLog):
-    """Every array of a StepLog (and of its trace), by name."""
-    arrays = {f.name: getattr(log, f.name) for f in dataclasses.fields(log) if f.name != "trace"}
+    """Every per-step array of a StepLog (and of its trace), by name; fields left unset (None) are skipped.
+
+    ``push_times`` is not per step (``(n, k)`` event times, inf-padded): it is left out.
+    """
+    arrays = {
+        f.name: getattr(log, f.name)
+        for f in dataclasses.fields(log)
+        if f.name not in ("trace", "push_times") and getattr(log, f.name) is not None
+    }
     if log.trace is not None:
         arrays |= {f"trace.{f.name}": getattr(log.trace, f.name) for f in dataclasses.fields(log.trace)}
     return arrays

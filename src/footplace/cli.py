@@ -415,12 +415,13 @@ def _noise_study(args) -> int:
     out = _OutputFolder("--out", args.out)  # before any work
     try:
         from footplace._validate import positive_int
-        from footplace.experiments.noise_study import run_noise_study
+        from footplace.experiments.noise_study import PARTS, check_parts, run_noise_study
 
         seeds = positive_int("--seeds", args.seeds)
-        print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, every controller × estimator, {seeds} seeds ...")
+        parts = check_parts(args.part) if args.part else PARTS
+        print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, parts {', '.join(parts)}, {seeds} seeds ...")
         start = time.perf_counter()
-        study = run_noise_study(seeds=seeds)
+        study = run_noise_study(seeds=seeds, parts=parts)
         files = out.write(study.write)
     finally:
         out.discard()
@@ -563,6 +564,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=100, metavar="N", help="seeds per cell (default 100)")
     p.add_argument(
         "--out", default="noise-results", metavar="DIR", help="output folder (default noise-results)"
+    )
+    p.add_argument(
+        "--part",
+        action="append",
+        metavar="PART",
+        help="run only this part: levels (every estimator), bias (COM bias and process noise), "
+        "sigma_a (the Kalman filters' σ_a); repeatable (default: all three)",
     )
     p.set_defaults(run=_noise_study)
 

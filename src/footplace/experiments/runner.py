@@ -27,7 +27,7 @@ from footplace.sim import LipWalker, StepLog, run_episode
 __all__ = ["Batch", "batch_key", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
 
 # independent random streams of one walker, keyed by (seed, stream)
-NOISE, PUSHES, LOSSES = 0, 1, 2
+NOISE, PUSHES, LOSSES, PROCESS = 0, 1, 2, 3
 
 
 def stream_seed(seed, stream):
@@ -232,9 +232,13 @@ def build_batch(
         acceleration_std=_shared(
             scenarios, lambda s: s.robot.kalman_acceleration_std, "robot.kalman_acceleration_std"
         ),
+        bias_std=col(lambda s: s.robot.kalman_bias_std),
     )
     pushes, push_times, lost = _disturbances(scenarios, seeds, steps, step_time, dt, axes)
     backend, push_times = build_backend(scenarios, seeds, pushes=pushes, push_times=push_times)
+    process = col(lambda s: s.walker.acceleration_std)
+    if np.any(process > 0):  # only the LIP walker takes it (WalkerSpec refuses it elsewhere)
+        backend.set_process_noise(process, [stream_seed(s, PROCESS) for s in seeds])
     if policy_options is None:
         options = [s.policy_options(method) for s in scenarios]
         if any(o != options[0] for o in options):

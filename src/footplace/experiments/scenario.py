@@ -37,6 +37,7 @@ import numpy as np
 from footplace._validate import check_step_exponent, finite, non_negative, positive, positive_int, whole_ratio
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
 from footplace.models import GRAVITY
+from footplace.sensing.estimators import ESTIMATORS
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
@@ -121,6 +122,11 @@ class WalkerSpec:
             lands exactly where commanded: ``"commanded"`` only.
         initial_velocity_jitter: standard deviation of a per-seed Gaussian
             added to ``initial_velocity`` on every axis [m/s] (0: none).
+        acceleration_std: process noise of the LIP walker: the standard
+            deviation σ_w of a white random acceleration of the COM, drawn
+            every tick per axis and held over it [m/s²] (0: none; unmodelled
+            forces, the model the ``kalman`` estimators assume). The LIP
+            backend only.
     """
 
     backend: str = "lip"
@@ -140,6 +146,7 @@ class WalkerSpec:
     replan_lead: float = 0.0
     placement_record: str = "commanded"
     initial_velocity_jitter: float = 0.0
+    acceleration_std: float = 0.0
 
     def __post_init__(self):
         if self.placement_record not in ("commanded", "realized"):
@@ -148,6 +155,12 @@ class WalkerSpec:
             )
         jitter = _num("walker.initial_velocity_jitter", self.initial_velocity_jitter)
         non_negative("walker.initial_velocity_jitter", jitter)
+        field = "walker.acceleration_std"
+        noise = non_negative(field, _num(field, self.acceleration_std))
+        if noise > 0 and self.backend != "lip":
+            raise ConfigError(
+                "walker.acceleration_std", self.acceleration_std, "is process noise of the LIP walker only"
+            )
         if self.backend not in BACKENDS:
             raise UnknownNameError("walker.backend", self.backend, BACKENDS)
         if isinstance(self.axes, bool) or self.axes not in (1, 2):
@@ -208,25 +221,32 @@ class RobotSpec:
     Attributes:
         state_estimator: ``"lowpass"`` (the sensor chain's first-order
             filter alone, as in the paper), ``"lag_compensated"`` (the robot
-            undoes its filter's lag with its LIP model) or ``"kalman"`` (a
-            steady-state Kalman filter on the LIP that models the filter);
+            undoes its filter's lag with its LIP model), ``"kalman"`` (a
+            steady-state Kalman filter on the LIP that models the filter) or
+            ``"kalman_bias"`` (the same with a COM-reading bias in its state);
             see :mod:`footplace.sensing.estimators`.
         kalman_acceleration_std: σ_a of the Kalman filter's process noise
             [m/s²]: how much unmodelled acceleration it expects (default 0.1:
             measured on Cases 2-4 and the push sweep at 40 dB, 10 seeds, a
             compromise between trusting the model — 0.03 is best with an exact
             model, Case 2 — and following a wrong one — Case 4 wants ≥ 0.1).
+        kalman_bias_std: σ_b of the ``"kalman_bias"`` filter's COM-bias
+            random walk [m/√s]: how fast the robot expects its COM reading's
+            offset to drift (default 1e-4: about 1 cm in 3 hours, a bias
+            that is constant over a walk but may drift between walks); see
+            :class:`footplace.sensing.estimators.LipKalman`.
     """
 
     state_estimator: str = "lowpass"
     kalman_acceleration_std: float = 0.1
+    kalman_bias_std: float = 1e-4
 
     def __post_init__(self):
-        estimators = ("lowpass", "lag_compensated", "kalman")
-        if self.state_estimator not in estimators:
-            raise UnknownNameError("robot.state_estimator", self.state_estimator, estimators)
-        field = "robot.kalman_acceleration_std"
-        positive(field, _num(field, self.kalman_acceleration_std))
+        if self.state_estimator not in ESTIMATORS:
+            raise UnknownNameError("robot.state_estimator", self.state_estimator, ESTIMATORS)
+        for name in ("kalman_acceleration_std", "kalman_bias_std"):
+            field = f"robot.{name}"
+            positive(field, _num(field, getattr(self, name)))
 
 
 @dataclass(frozen=True)

@@ -87,6 +87,7 @@ class SensorChain:
         model_time_constant: ArrayLike | None = None,
         acceleration_std: float = 0.1,
         estimator_time_constant: ArrayLike | None = None,
+        bias_std: ArrayLike = 1e-4,
     ) -> SensorChain:
         """The chain noise → low-pass → transport delay → COM bias [→ estimator] on a ``(2 d, n)`` signal.
 
@@ -103,13 +104,16 @@ class SensorChain:
                 scalar, ``(n,)`` (d = 1), ``(d,)`` or ``(d, n)``.
             sample_time: sensor period [s] (default ``dt``).
             estimator: the robot's state estimator after the low-pass,
-                ``"lowpass"`` (none), ``"lag_compensated"`` or ``"kalman"``
-                (:mod:`footplace.sensing.estimators`; they use the low-pass τ
-                as the robot's design value and need ``model_time_constant``).
+                ``"lowpass"`` (none), ``"lag_compensated"``, ``"kalman"`` or
+                ``"kalman_bias"`` (:mod:`footplace.sensing.estimators`; they use
+                the low-pass τ as the robot's design value and need
+                ``model_time_constant``).
             model_time_constant: the robot's model T_c [s], scalar or ``(n,)``.
             acceleration_std: σ_a of the Kalman filter's process noise [m/s²].
             estimator_time_constant: the filter τ the estimator believes [s]
                 (default: ``lowpass_time_constant``, the robot knows its filter).
+            bias_std: σ_b of the ``"kalman_bias"`` filter's bias random walk
+                [m/√s], scalar or ``(n,)``.
         """
         from footplace.sensing.estimators import ESTIMATORS, LagCompensation, LipKalman
 
@@ -155,9 +159,12 @@ class SensorChain:
         belief = tau if estimator_time_constant is None else estimator_time_constant
         if estimator == "lag_compensated":
             stages.append(LagCompensation(belief, ts, model_time_constant, axes=d))
-        elif estimator == "kalman":
+        elif estimator in ("kalman", "kalman_bias"):
             noise = noise_std.reshape(2, d, n)
-            stages.append(LipKalman(belief, ts, model_time_constant, noise, acceleration_std, axes=d))
+            bias = bias_std if estimator == "kalman_bias" else None
+            stages.append(
+                LipKalman(belief, ts, model_time_constant, noise, acceleration_std, axes=d, bias_std=bias)
+            )
         return cls(stages, dt, ts)
 
     def touchdown(self, stance_foot: ArrayLike) -> None:

@@ -14,6 +14,12 @@ where the COM estimate lives), so a COM reading error shifts the real
 foothold, and x̃_0 = −p̃ holds for the measurement, as the paper assumes for
 eq. (12).
 
+Process noise (optional, :meth:`LipWalker.set_process_noise`): every tick
+each walker's COM gets a white random acceleration e_k of standard deviation
+σ_w per axis, held over the tick, [x, ẋ] += [dt²/2, dt] e_k (unmodelled
+forces; the model the ``kalman`` estimators assume, with σ_a = σ_w when the
+sensor samples every tick).
+
 A walker falls when its COM is farther than ``reach`` from its stance foot
 (the horizontal distance). On one axis |x − p*| over a LIP arc is largest
 at one of its ends (x is convex where positive, concave where negative), so
@@ -36,6 +42,7 @@ from footplace._validate import (
     check_gravity,
     check_step_exponent,
     finite,
+    non_negative,
     positive,
     positive_int,
     positive_number,
@@ -44,7 +51,7 @@ from footplace._validate import (
 from footplace.errors import ConfigError
 from footplace.models import GRAVITY, propagate, relative_placement_for_velocity, time_constant
 from footplace.sensing.chain import SensorChain, position_rows
-from footplace.sensing.stages import empty_aligned
+from footplace.sensing.stages import WhiteNoise, empty_aligned
 from footplace.sim.backend import Status, TrueState
 
 __all__ = ["LipWalker"]
@@ -130,6 +137,31 @@ class LipWalker:
         self.status = np.zeros(self.n, np.int8)
         self.stance_side = self.initial_stance_side.copy()
         self.velocity_end = np.zeros(shape)
+        self._process: WhiteNoise | None = None
+        self._still: NDArray[np.float64] | None = None  # the zero input the process noise is added to
+
+    def set_process_noise(self, acceleration_std: ArrayLike, seeds: ArrayLike) -> None:
+        """Add a white random acceleration to every walker's COM, every tick (see the module docstring).
+
+        Args:
+            acceleration_std: σ_w [m/s²], scalar or ``(n,)``, the same on every axis (0: none).
+            seeds: one integer seed per walker ``(n,)``: its own stream, whatever its batch-mates.
+
+        Raises:
+            ConfigError: ``walker.acceleration_std`` negative or not finite, or a shape that does not fit.
+        """
+        std = non_negative("walker.acceleration_std", acceleration_std)
+        try:
+            std = np.broadcast_to(std, (self.n,))
+        except ValueError:
+            raise ConfigError(
+                "walker.acceleration_std", std.tolist(), f"must be a number or {self.n} values"
+            ) from None
+        if not np.any(std > 0):
+            self._process = None
+            return
+        self._process = WhiteNoise(np.broadcast_to(std, (self.axes, self.n)), seeds)
+        self._process_kick = np.array([self.dt**2 / 2, self.dt])[:, None, None]  # [x; ẋ] per unit e
 
     @property
     def key(self) -> tuple:
@@ -161,6 +193,9 @@ class LipWalker:
         self.status = np.zeros(n, np.int8)
         self._tick = 0
         self._in_step = 0  # ticks done in the current step
+        if self._process is not None:
+            self._process.reset(None)  # the same random accelerations in every run
+            self._still = np.zeros((d, n))
         sensor.reset(self._signal)
         if abs(sensor.dt - self.dt) > 1e-12:
             raise ConfigError("sensor.dt", sensor.dt, f"must equal walker.dt={self.dt}")
@@ -192,6 +227,7 @@ class LipWalker:
         lip_state, swapped = self._lip_state, self._swapped
         position, stance, x, v = self._position, self._stance, self._x, self._v
         signal, pushes, m = self._signal, self.pushes, self.ticks_per_step
+        process, still = self._process, self._still
         tick, in_step = self._tick, self._in_step  # locals in the loop, stored back after it
         for _ in range(ticks):
             dv = pushes.get(tick)
@@ -203,6 +239,9 @@ class LipWalker:
             np.multiply(cross, swapped, out=cross_terms)  # [c x; b ẋ]
             lip_state *= a
             lip_state += cross_terms
+            if process is not None:
+                kick = process.process(still)  # e_k, (d, n) [m/s²]
+                swapped += self._process_kick * np.where(self.status == Status.WALKING, kick, 0.0)
             np.add(stance, x, out=position)
             sensor.tick(signal)
             in_step += 1
