@@ -160,13 +160,13 @@ def test_noise_study_table_ranks_within_each_estimator(tmp_path):
 
 def test_kalman_bias_learns_a_com_bias_the_plain_kalman_cannot_see():
     """Case 4's −1 cm bias at 40 dB, re-planned: with the bias in its state the error is the no-bias one."""
-    sets = ("sensor.snr_db=40.0", "walker.replan_period=0.05", "walker.replan_lead=0.05")
-    plain_biased, _ = sse(case2("kalman", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=4)
-    clean, _ = sse(case2("kalman_bias", *sets), "lip", seeds=4)
-    biased, _ = sse(case2("kalman_bias", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=4)
-    assert plain_biased > 0.05  # measured 7.3e-2: the bias becomes a velocity error
-    assert biased < 1.05 * clean  # measured: 1.3987e-3 both, to 5 digits
-    assert biased < 2e-3
+    sets = ("sensor.snr_db=40.0", "walker.replan_period=0.05", "walker.replan_lead=0.05", "walker.steps=30")
+    plain_biased, _ = sse(case2("kalman", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=2)
+    clean, _ = sse(case2("kalman_bias", *sets), "lip", seeds=2)
+    biased, _ = sse(case2("kalman_bias", *sets, "sensor.com_position_bias=-0.01"), "lip", seeds=2)
+    assert plain_biased > 0.05  # measured 7.4e-2: the bias becomes a velocity error
+    assert biased < 1.05 * clean  # measured: 9.01e-4 both, to 3 digits
+    assert biased < 1.5e-3
 
 
 def test_kalman_bias_estimate_converges_to_the_reading_offset():
@@ -209,14 +209,19 @@ def test_kalman_steady_state_solves_the_riccati_equation_with_and_without_the_bi
 
 
 def test_newton_agrees_with_the_plain_recursion_where_both_settle():
-    from footplace.sensing.estimators import _KalmanModel, _steady_state
+    """Without a bias the plain Riccati recursion settles in a few thousand samples: Newton lands on it."""
+    from footplace.sensing.estimators import _KalmanModel, _newton
 
-    model = _KalmanModel(
-        1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 7.5e-4, 4.3e-3, 0.001, 0.1, 1e-9, 1e-2
-    )
-    slow, _ = _steady_state(model, 200_000)  # the recursion settles (measured: after 43 000 samples)
-    fast, _ = _steady_state(model, 4000)  # Newton from where 4000 samples left it
-    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+    model = _KalmanModel(1 - np.exp(-1 / 6.2), float(time_constant(1.2)), 7.5e-4, 4.3e-3, 0.001, 0.1, 1e-9)
+    f, h, q, r = model.f, model.h, model.q, model.r
+    p, gains = q.copy(), []
+    for _ in range(8000):  # the recursion, written out here
+        pred = f @ p @ f.T + q
+        gains.append(pred @ h.T @ np.linalg.inv(h @ pred @ h.T + r))
+        p = (np.eye(4) - gains[-1] @ h) @ pred
+    for start in (gains[300], 0.5 * gains[-1]):  # unsettled, and a poorer but stabilizing gain
+        newton, _ = _newton(f, h, q, r, start)
+        np.testing.assert_allclose(newton, gains[-1], rtol=1e-9, atol=1e-13)
 
 
 def test_walker_process_noise_is_a_white_acceleration_of_the_stated_size():
