@@ -198,7 +198,7 @@ def evaluate(
         events = log.push_times
     counts, recovery = _recovery_summary(_recoveries(log, norm_true, events, tolerance), n)
     recovery = recovery * nan_if_fell
-    counts = counts * nan_if_fell[:, None]  # (n, 3)
+    counts = counts * nan_if_fell[:, None]  # (n, 4)
     lateral = np.full(n, np.nan)
     return Metrics(
         sse_true=sse_true,

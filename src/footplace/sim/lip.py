@@ -162,6 +162,7 @@ class LipWalker:
             return
         self._process = WhiteNoise(np.broadcast_to(std, (self.axes, self.n)), seeds)
         self._process_kick = np.array([self.dt**2 / 2, self.dt])[:, None, None]  # [x; ẋ] per unit e
+        self._still = np.zeros((self.axes, self.n))
 
     @property
     def key(self) -> tuple:
@@ -195,7 +196,6 @@ class LipWalker:
         self._in_step = 0  # ticks done in the current step
         if self._process is not None:
             self._process.reset(None)  # the same random accelerations in every run
-            self._still = np.zeros((d, n))
         sensor.reset(self._signal)
         if abs(sensor.dt - self.dt) > 1e-12:
             raise ConfigError("sensor.dt", sensor.dt, f"must equal walker.dt={self.dt}")
