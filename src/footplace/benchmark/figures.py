@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
+from footplace.control import SAME_AS_LIP
 from footplace.plots.style import DPI, FORMATS, controller_style, figure_context
 
 __all__ = ["FLOOR", "figure_heatmap", "figure_sweep", "heatmap_order", "write_plots"]
@@ -181,7 +182,8 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
             if groups[j] != groups[j - 1]:
                 ax.axvline(j - 0.5, color="white", lw=2.0)
         ax.set_xticks(range(len(scenarios)), [s.removeprefix("sweeps/") for s in scenarios], rotation=90)
-        ax.set_yticks(range(len(controllers)), controllers)
+        labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]  # lip by construction
+        ax.set_yticks(range(len(controllers)), labels)
         ax.set_ylabel("controller (best mean rank on top)")
         ax.set_title("median true steady-state error over all seeds [m/s] (a fall counts as ∞)")
         fig.colorbar(image, ax=ax, label="true SSE [m/s]", shrink=0.9)
