@@ -255,7 +255,7 @@ def _simulate(args) -> int:
         render = check_render_target(args.render)
     else:
         render = None
-    from footplace.experiments import evaluate, load_scenario, simulate
+    from footplace.experiments import evaluate, load_scenario, recoveries, simulate
     from footplace.models import nominal_alpha, nominal_beta
 
     steps_csv = _check_output_file("--steps-csv", args.steps_csv) if args.steps_csv else None
@@ -288,6 +288,8 @@ def _simulate(args) -> int:
         "alpha0": nominal_alpha(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "beta0": nominal_beta(scenario.model.com_height, scenario.walker.step_time).tolist(),
         "steps": scenario.walker.steps,
+        "recovery_time": metrics["recovery_time"],
+        "recoveries": [r.to_dict() for r in recoveries(log) if r.walker == 0],
     }
     if scenario.walker.axes > 1:  # per axis, next to the fields above (their norm over the axes)
         for key in ("sse_true_x", "sse_true_y", "sse_measured_x", "sse_measured_y", "step_width_error"):
@@ -295,7 +297,7 @@ def _simulate(args) -> int:
     if steps_csv is not None:
         from footplace.experiments.export import write_steps_csv
 
-        write_steps_csv(log, steps_csv)
+        write_steps_csv(log, steps_csv, step_width=scenario.walker.step_width)
     if plot is not None:
         from footplace.plots import figure_run
 
@@ -360,11 +362,22 @@ def _print_result(result: dict, scenario, log) -> None:
             else []
         ),
         ("placement_error", metric("placement_error", "m")),
+        *([("recoveries", _recoveries_line(result["recoveries"]))] if result["recoveries"] else []),
         ("alpha", f"{_vector(result['alpha'])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"),
         ("beta", f"{_vector(result['beta'])}  [s, s, m]; nominal {_vector(result['beta0'])}"),
     ]
     for key, value in rows:
         print(f"{key:>18}: {value}")
+
+
+def _recoveries_line(events: list[dict]) -> str:
+    """One line for ``simulate``: each push or command change, its outcome and time [s]."""
+    words = {"recovered": "recovered in", "interrupted": "interrupted after", "failed": "not recovered in"}
+    parts = []
+    for e in events:
+        outcome = words.get(e["outcome"], e["outcome"] + " after")
+        parts.append(f"{e['kind']} at {e['time']:.3g} s: {outcome} {e['duration']:.3g} s")
+    return "; ".join(parts)
 
 
 def _check_output_file(flag: str, value: str) -> Path:
@@ -403,12 +416,13 @@ def _noise_study(args) -> int:
     out = _OutputFolder("--out", args.out)  # before any work
     try:
         from footplace._validate import positive_int
-        from footplace.experiments.noise_study import run_noise_study
+        from footplace.experiments.noise_study import PARTS, check_parts, run_noise_study
 
         seeds = positive_int("--seeds", args.seeds)
-        print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, every controller × estimator, {seeds} seeds ...")
+        parts = check_parts(args.part) if args.part else PARTS
+        print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, parts {', '.join(parts)}, {seeds} seeds ...")
         start = time.perf_counter()
-        study = run_noise_study(seeds=seeds)
+        study = run_noise_study(seeds=seeds, parts=parts)
         files = out.write(study.write)
     finally:
         out.discard()
@@ -551,6 +565,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=100, metavar="N", help="seeds per cell (default 100)")
     p.add_argument(
         "--out", default="noise-results", metavar="DIR", help="output folder (default noise-results)"
+    )
+    p.add_argument(
+        "--part",
+        action="append",
+        metavar="PART",
+        help="run only this part: levels (every estimator), bias (COM bias and process noise), "
+        "sigma_a (the Kalman filters' σ_a); repeatable (default: all three)",
     )
     p.set_defaults(run=_noise_study)
 

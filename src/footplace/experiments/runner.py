@@ -9,6 +9,7 @@ same numbers alone or in any batch.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ from footplace.sim import LipWalker, StepLog, run_episode
 __all__ = ["Batch", "batch_key", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
 
 # independent random streams of one walker, keyed by (seed, stream)
-NOISE, PUSHES, LOSSES = 0, 1, 2
+NOISE, PUSHES, LOSSES, PROCESS = 0, 1, 2, 3
 
 
 def stream_seed(seed, stream):
@@ -119,9 +120,10 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
 def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
     """What the robots of ``scenarios`` know about themselves, one entry per walker.
 
-    The model COM height, the step time and the design values of the robot's
-    own estimator filter: its time constant is ``model.filter_time_constant``
-    where a scenario sets it (a wrong belief), else the sensor's own
+    The model COM height, the gait it is commanded to walk (step time and
+    step width) and the design values of the robot's own estimator filter:
+    its time constant is ``model.filter_time_constant`` where a scenario
+    sets it (a wrong belief), else the sensor's own
     ``sensor.lowpass_time_constant`` (a robot knows its own filter). It
     describes the lag in the estimate the controllers get: with a
     ``robot.state_estimator`` that undoes the filter (``lag_compensated``,
@@ -142,6 +144,7 @@ def robot_knowledge(scenarios: Sequence[Scenario]) -> RobotKnowledge:
             lambda s: 0.0 if s.robot.state_estimator != "lowpass" else believed_filter(s)
         ),
         filter_sample_time=sample_time,
+        step_width=col(lambda s: s.walker.step_width),
     )
 
 
@@ -230,9 +233,13 @@ def build_batch(
         acceleration_std=_shared(
             scenarios, lambda s: s.robot.kalman_acceleration_std, "robot.kalman_acceleration_std"
         ),
+        bias_std=col(lambda s: s.robot.kalman_bias_std),
     )
     pushes, push_times, lost = _disturbances(scenarios, seeds, steps, step_time, dt, axes)
     backend, push_times = build_backend(scenarios, seeds, pushes=pushes, push_times=push_times)
+    process = col(lambda s: s.walker.acceleration_std)
+    if np.any(process > 0):  # only the LIP walker takes it (WalkerSpec refuses it elsewhere)
+        backend.set_process_noise(process, [stream_seed(s, PROCESS) for s in seeds])
     if policy_options is None:
         options = [s.policy_options(method) for s in scenarios]
         if any(o != options[0] for o in options):
@@ -306,8 +313,9 @@ def simulate(scenarios, method: str, *, seeds=None, trace=False, policy_options=
 def run_batch(batch: Batch, *, trace=False) -> StepLog:
     """Run a batch from :func:`build_batch` (its pushes and lost records included).
 
-    The log carries the backend's oracle placement where it has one (the LIP
-    walker: eq. (9) from the true state and model).
+    The log carries the push times (``StepLog.push_times``) and the backend's
+    oracle placement where it has one (the LIP walker: eq. (9) from the true
+    state and model).
     """
     log = run_episode(
         batch.backend,
@@ -321,6 +329,7 @@ def run_batch(batch: Batch, *, trace=False) -> StepLog:
         replan_lead=batch.replan_lead,
         trace=trace,
     )
+    log = dataclasses.replace(log, push_times=np.array(batch.push_times, dtype=float))
     oracle = getattr(batch.backend, "ideal_placement", None)
     if oracle is None:
         return log
