@@ -282,6 +282,28 @@ def test_a_stale_lock_is_taken_over(tmp_path):
     assert (out / "run.json").exists()
 
 
+@pytest.mark.parametrize("link", ["symbolic", "hard"])
+def test_a_linked_lock_never_truncates_its_target(link, tmp_path, capfd):
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (os.symlink if link == "symbolic" else os.link)(victim, out / ".lock")
+    assert main(["benchmark", *TINY, "--workers", "0", "--no-progress", "--out", str(out)]) == 2
+    one_error_line(capfd, ".lock", "symbolic link" if link == "symbolic" else "hard links")
+    assert victim.read_text() == "precious\n"
+    assert sorted(p.name for p in out.iterdir()) == [".lock"]  # nothing computed or written
+
+
+def test_a_png_run_leaves_no_svg_figure_of_an_earlier_run(tmp_path):
+    out = bench(tmp_path / "out", "--format", "svg")
+    assert {p.suffix for p in out.iterdir() if p.name.startswith("heatmap")} == {".svg"}
+    (out / "error_vs_lag.svg").write_text("a figure this selection no longer draws")
+    bench(out, "--format", "png")
+    figures = sorted(p.name for p in out.iterdir() if p.suffix in (".png", ".svg", ".pdf"))
+    assert figures == ["heatmap_true_error.png"]
+
+
 # -- nothing half-written ----------------------------------------------------
 def test_a_failing_write_leaves_the_previous_outputs_untouched(tmp_path, capfd, monkeypatch):
     out = bench(tmp_path / "out")

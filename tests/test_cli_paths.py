@@ -19,9 +19,11 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import footplace
+import footplace.control
 import footplace.experiments
 import footplace.plots
 from footplace.cli import main
@@ -270,8 +272,8 @@ def fake_reproduce(monkeypatch):
             raise OSError(28, "No space left on device")
         if state["figures"] == "interrupt":
             raise KeyboardInterrupt
-        (Path(out) / "fig3.png").write_bytes(b"png")
-        return [Path(out) / "fig3.png"]
+        (Path(out) / f"fig3.{fmt}").write_bytes(fmt.encode())
+        return [Path(out) / f"fig3.{fmt}"]
 
     class FakeTable3D:
         def to_markdown(self):
@@ -292,7 +294,7 @@ def fake_reproduce(monkeypatch):
     monkeypatch.setattr(
         footplace.plots,
         "write_figure_3d",
-        lambda table, out, fmt="png": FakeFigure().write(Path(out) / "fig3d.png"),
+        lambda table, out, fmt="png": FakeFigure().write(Path(out) / f"fig3d.{fmt}"),
     )
     return state
 
@@ -531,3 +533,202 @@ def test_fifo_and_directory_at_the_cli(tmp_path, capsys):
     for path in (tmp_path / "fifo", tmp_path):
         status, _, err = run(["simulate", "--scenario", str(path), "--method", "lip"], capsys)
         assert_one_line_error(status, err, str(path))
+
+
+# -- issue 17: every output path refused before any work, outputs all or nothing ----------
+SIMULATE = ["simulate", "--scenario", "case2", "--method", "lip"]
+
+
+def name_max(folder) -> int:
+    return os.pathconf(folder, "PC_NAME_MAX")
+
+
+def special_file(tmp_path, kind) -> Path:
+    """A FIFO, a character device (the /dev/null device, made with mknod) or /dev/null itself."""
+    if kind == "/dev/null":
+        return Path("/dev/null")
+    path = tmp_path / f"{kind}.csv"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        try:
+            os.mknod(path, stat.S_IFCHR | 0o644, os.makedev(1, 3))
+        except PermissionError:
+            pytest.skip("mknod of a character device needs root")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["fifo", "chardev", "/dev/null"])
+def test_steps_csv_never_replaces_what_is_not_a_regular_file(kind, tmp_path, capsys, no_work):
+    path = special_file(tmp_path, kind)
+    mode = os.stat(path).st_mode
+    status, out, err = run([*SIMULATE, "--steps-csv", str(path)], capsys)
+    assert_one_line_error(status, err, "--steps-csv=", "not a regular file")
+    assert os.stat(path).st_mode == mode and not stat.S_ISREG(mode)
+    assert out == ""
+
+
+@pytest.mark.parametrize("option", ["--steps-csv", "--plot", "--render"])
+def test_an_empty_output_path_is_refused(option, capsys, no_work):
+    status, _, err = run([*SIMULATE, option, ""], capsys)
+    assert_one_line_error(status, err, f"{option}=''", "is empty")
+
+
+def test_a_name_as_long_as_the_filesystem_allows_is_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    longest = name_max(tmp_path)
+    csv_name, plot_name = "c" * longest, "p" * (longest - 4) + ".png"
+    status, out, err = run([*SIMULATE, *SHORT, "--steps-csv", csv_name, "--plot", plot_name], capsys)
+    assert status == 0, err
+    assert listing(tmp_path) == {csv_name, plot_name}  # no staging folder left
+    assert Path(csv_name).read_text().startswith("step,")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [*SIMULATE, "--plot", "{long}.png"],
+        [*SIMULATE, "--steps-csv", "{long}.csv"],
+        ["reproduce", "--out", "{long}"],
+        ["noise-study", "--out", "{long}"],
+        ["benchmark", "--scenarios", "case1", "--methods", "lip", "--workers", "0", "--out", "{long}"],
+    ],
+)
+def test_a_name_too_long_is_refused_before_any_work(argv, tmp_path, monkeypatch, capsys, no_work):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("footplace.experiments.noise_study.run_noise_study", no_work_at_all)
+    monkeypatch.setattr("footplace.benchmark.execute.run_task", no_work_at_all)
+    long = "x" * (name_max(tmp_path) + 45)
+    status, out, err = run([a.replace("{long}", long) for a in argv], capsys)
+    assert_one_line_error(status, err, "too long")
+    assert listing(tmp_path) == set() and out == ""
+
+
+def no_work_at_all(*args, **kwargs):
+    raise AssertionError("work started before the output path was checked")
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc")
+@pytest.mark.parametrize("option, name", [("--plot", "v.png"), ("--steps-csv", "s.csv")])
+def test_a_path_under_proc_is_refused_before_any_work(option, name, capsys, no_work):
+    status, _, err = run([*SIMULATE, option, f"/proc/self/{name}"], capsys)
+    assert_one_line_error(status, err, f"{option}='/proc/self/{name}'", "cannot write there")
+
+
+@pytest.mark.parametrize(
+    "failing, option", [("footplace.cli._save_figure", "--plot"), (None, "--steps-csv")]
+)
+def test_a_full_disk_leaves_no_output_of_the_command(failing, option, tmp_path, monkeypatch, capsys):
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(failing or "footplace.experiments.export.write_steps_csv", full)
+    (tmp_path / "s.csv").write_text("old steps")  # a previous run's file stays as it was
+    before = listing(tmp_path)
+    argv = [*SIMULATE, *SHORT, "--steps-csv", str(tmp_path / "s.csv"), "--plot", str(tmp_path / "p.png")]
+    status, out, err = run(argv, capsys)
+    assert_one_line_error(status, err, f"{option}=", "No space left on device", "nothing was written")
+    assert listing(tmp_path) == before and (tmp_path / "s.csv").read_text() == "old steps"
+    assert out == ""
+
+
+def test_two_outputs_on_one_path_are_refused(tmp_path, capsys, no_work):
+    same = str(tmp_path / "v.png")
+    status, _, err = run([*SIMULATE, "--plot", same, "--steps-csv", same], capsys)
+    assert_one_line_error(status, err, "--steps-csv=", "is also the --plot file")
+    assert listing(tmp_path) == set()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["reproduce", "--out", "loop"],
+        ["noise-study", "--out", "loop"],
+        ["benchmark", "--scenarios", "case1", "--methods", "lip", "--workers", "0", "--out", "loop"],
+        [*SIMULATE, "--plot", "loop"],
+        [*SIMULATE, "--steps-csv", "loop"],
+    ],
+)
+def test_a_symlink_loop_is_refused_at_once(argv, tmp_path, monkeypatch, capsys, no_work):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("footplace.experiments.noise_study.run_noise_study", no_work_at_all)
+    monkeypatch.setattr("footplace.benchmark.execute.run_task", no_work_at_all)
+    os.symlink("loop2", "loop")
+    os.symlink("loop", "loop2")
+    start = time.perf_counter()
+    status, _, err = run(argv, capsys)
+    assert_one_line_error(status, err, "'loop'", "symbolic link")
+    assert time.perf_counter() - start < 5
+    assert listing(tmp_path) == {"loop", "loop2"}
+
+
+def test_a_new_figure_format_replaces_the_old_one(tmp_path, capsys, fake_reproduce):
+    (tmp_path / "notes.svg").write_text("mine")  # not a figure of reproduce: kept
+    assert run(["reproduce", "--out", str(tmp_path), "--format", "svg"], capsys)[0] == 0
+    assert {"fig3.svg", "fig3d.svg"} <= listing(tmp_path)
+    assert run(["reproduce", "--out", str(tmp_path), "--format", "png"], capsys)[0] == 0
+    figures = {name for name in listing(tmp_path) if name.startswith("fig")}
+    assert figures == {"fig3.png", "fig3d.png"}
+    assert (tmp_path / "notes.svg").read_text() == "mine"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--scenario", "case2"],
+        ["simulate", "--scenario", "case2", "--method", "lip", "--seed", "x"],
+        ["benchmark", "--format", "gif"],
+        ["nosuch"],
+        [],
+    ],
+)
+def test_a_usage_error_is_one_line_and_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert err.count("\n") == 1 and err.startswith("footplace: error: "), err
+    assert "--help" in err
+
+
+class NaNCoefficients(footplace.control.LipPolicy):
+    """Plans like LIP but reports coefficients it does not have as NaN (a plug-in may)."""
+
+    name = "nan_coefficients"
+
+    def current_alpha(self):
+        return np.full((self.batch, 3), np.nan)
+
+
+def test_json_has_null_where_a_number_is_not_finite(monkeypatch, capsys):
+    monkeypatch.setitem(footplace.control.POLICIES, NaNCoefficients.name, NaNCoefficients)
+    status, out, err = run(
+        ["simulate", "--scenario", "case2", "--method", NaNCoefficients.name, *SHORT, "--json"], capsys
+    )
+    assert status == 0, err
+    assert "NaN" not in out
+    result = json.loads(out, parse_constant=lambda name: pytest.fail(f"{name} in --json output"))
+    assert result["alpha"] == [None, None, None]
+
+
+def test_a_mujoco_fall_is_explained_by_height_and_tilt(capsys):
+    pytest.importorskip("mujoco")
+    status, out, err = run(
+        [
+            "simulate",
+            "--scenario",
+            "mujoco/planar_nominal_v03",
+            "--method",
+            "lip",
+            *SHORT,
+            "--set",
+            "walker.initial_velocity=6",
+            "--json",
+        ],
+        capsys,
+    )
+    assert status == 0, err
+    result = json.loads(out)
+    assert result["falls"] == 1
+    assert "gait.fall_height" in result["fall_reason"] and "gait.fall_tilt" in result["fall_reason"]
+    assert "walker.reach" not in result["fall_reason"]

@@ -29,16 +29,15 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
+import math
 import os
 import re
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
-from typing import NoReturn
 
 from footplace import __version__
+from footplace._outputs import OutputFiles, OutputFolder, check_output_path
 from footplace.errors import ConfigError, FootplaceError, UnknownNameError
 
 __all__ = ["main"]
@@ -50,123 +49,15 @@ FIGURE_FORMATS = tuple(f[1:] for f in PLOT_FORMATS)
 """``--format`` of ``reproduce`` and ``benchmark``."""
 
 
-# -- output paths: checked before any work, written all or nothing ---------
-def _default_mode(mode: int) -> int:
-    """``mode`` under the process umask (what ``open``/``mkdir`` would have given)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return mode & ~mask
-
-
-class _OutputFolder:
-    """A folder of outputs staged in a temporary folder beside ``--out``.
-
-    The staging folder is a hidden sibling of a new target (renamed onto it
-    at the end), or a hidden folder inside an existing one (its files moved
-    into place with :func:`os.replace`, after checking that none of them
-    would land on a directory); the same filesystem either way, so every
-    move is a rename. Construction checks the target and creates the staging folder, so an
-    unusable target (a file, ``/dev/null``, a missing or read-only parent)
-    fails before any work. :meth:`commit` moves the staged files into
-    place; :meth:`discard` removes whatever is left of the staging folder.
-    """
-
-    def __init__(self, option: str, value: str) -> None:
-        self.option, self.value = option, value
-        self.target = Path(value)
-        if self.target.exists() and not self.target.is_dir():
-            self._fail("exists and is not a directory")
-        parent = self.target.parent
-        if not self.target.is_dir():
-            if not parent.exists():
-                self._fail(f"its parent folder {str(parent)!r} does not exist")
-            if not parent.is_dir():
-                self._fail(f"{str(parent)!r} is not a directory")
-        home = self.target if self.target.is_dir() else parent
-        try:
-            self.stage = Path(tempfile.mkdtemp(prefix=f".{self.target.name or 'out'}.tmp-", dir=home))
-        except OSError as exc:
-            self._fail(f"cannot write there ({exc.strerror or exc})")
-
-    def _fail(self, reason: str) -> NoReturn:
-        raise ConfigError(self.option, self.value, reason)
-
-    def write(self, write_files) -> list[Path]:
-        """Stage what ``write_files(stage)`` writes, then :meth:`commit` it; a failed write is a ConfigError.
-
-        ``write_files`` returns the paths it wrote inside the stage.
-        """
-        try:
-            staged = write_files(self.stage)
-        except OSError as exc:
-            raise ConfigError(
-                self.option, self.value, f"cannot write ({exc.strerror or exc}); nothing written"
-            ) from None
-        return self.commit(staged)
-
-    def commit(self, staged) -> list[Path]:
-        """Move the ``staged`` files (paths inside :attr:`stage`) into the target → final paths."""
-        names = [Path(p).relative_to(self.stage) for p in staged]
-        try:
-            if not self.target.exists():
-                os.chmod(self.stage, _default_mode(0o777))  # mkdtemp made it private
-                os.rename(self.stage, self.target)
-            else:
-                for name in names:
-                    if (self.target / name).is_dir():
-                        self._fail(f"{str(self.target / name)!r} is a directory; nothing was written")
-                for name in names:
-                    os.replace(self.stage / name, self.target / name)
-        except OSError as exc:
-            self._fail(f"cannot move the outputs into place ({exc.strerror or exc})")
-        return [self.target / name for name in names]
-
-    def discard(self) -> None:
-        """Remove the staging folder (a no-op after a commit that renamed it)."""
-        if self.stage.exists() and self.stage != self.target:
-            shutil.rmtree(self.stage, ignore_errors=True)
-
-
-def _check_plot_path(value: str) -> Path:
-    """The ``--plot`` file, refused before any work if it cannot be written."""
-    path = Path(value)
-    if path.is_dir():
-        raise ConfigError("--plot", value, "is a directory; give a file name such as v.png")
-    if path.suffix.lower() not in PLOT_FORMATS:
-        raise ConfigError(
-            "--plot", value, f"must end in {', '.join(PLOT_FORMATS)} (the ending picks the format)"
-        )
-    if path.exists() and not path.is_file():
-        raise ConfigError("--plot", value, "exists and is not a regular file")
-    parent = path.parent
-    if not parent.exists():
-        raise ConfigError("--plot", value, f"folder {str(parent)!r} does not exist")
-    if not parent.is_dir():
-        raise ConfigError("--plot", value, f"{str(parent)!r} is not a directory")
-    if not os.access(parent, os.W_OK):
-        raise ConfigError("--plot", value, f"folder {str(parent)!r} is not writable")
-    return path
-
-
 def _save_figure(fig, path: Path) -> None:
-    """``fig`` to ``path`` through a temporary file beside it (no half-written plot)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        from footplace.plots.style import DPI
+    """``fig`` to ``path`` in the format its ending names."""
+    from footplace.plots.style import DPI
 
-        fig.savefig(tmp, dpi=DPI, format=path.suffix.lower()[1:])
-        os.chmod(tmp, _default_mode(0o666))  # mkstemp made it private
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ConfigError("--plot", str(path), f"cannot write ({exc.strerror or exc})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    fig.savefig(path, dpi=DPI, format=path.suffix.lower()[1:])
 
 
 def _reproduce(args) -> int:
-    out = _OutputFolder("--out", args.out)  # before any work
+    out = OutputFolder("--out", args.out, FIGURE_FORMATS)  # before any work
     try:
         from footplace.experiments import run_table_3d, run_table_one
         from footplace.plots import write_figure_3d, write_figures
@@ -211,6 +102,12 @@ _FALL_REASONS = {
     2: "the controller returned a non-finite placement",
 }
 
+_MUJOCO_FALL = (
+    "the biped fell: its COM dropped below gait.fall_height × gait.com_height = {height:.3g} m "
+    "or its torso tilted beyond gait.fall_tilt = {tilt:g} rad"
+)
+"""A MuJoCo fall: detected by height and tilt (not by ``walker.reach``)."""
+
 
 def _fall(log, scenario) -> tuple[int | None, float | None, str | None]:
     """(step, time [s], reason) of walker 0's fall, or Nones if it kept walking.
@@ -221,8 +118,23 @@ def _fall(log, scenario) -> tuple[int | None, float | None, str | None]:
         return None, None, None
     row = int(log.fall_step[0])
     code = int(log.status[row, 0])
-    reason = _FALL_REASONS.get(code, f"status {code}").format(reach=scenario.walker.reach)
+    gait = scenario.gait
+    if code == 1 and gait is not None:
+        reason = _MUJOCO_FALL.format(height=gait.fall_height * gait.com_height, tilt=gait.fall_tilt)
+    else:
+        reason = _FALL_REASONS.get(code, f"status {code}").format(reach=scenario.walker.reach)
     return row + 1, float(log.time_end[row]), reason
+
+
+def _json_ready(value):
+    """``value`` with every non-finite float as None (JSON has no NaN or inf)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    return value
 
 
 def _final_coefficients(coefficients) -> list[float]:
@@ -233,47 +145,82 @@ def _final_coefficients(coefficients) -> list[float]:
     return [float(c) for c in final]
 
 
-def _simulate_rendered(scenario, method, render, trace):
-    """Run ``scenario`` recording walker 0's frames, then write the MP4 and filmstrip ``render``."""
+def _simulate_rendered(scenario, method, trace):
+    """Run ``scenario`` recording walker 0's frames → (log, a writer of the MP4 and filmstrip)."""
     from footplace.experiments.runner import build_batch, run_batch
     from footplace.sim.mujoco.render import FrameRecorder, write_render
 
-    if scenario.walker.backend != "mujoco":
-        raise ConfigError("--render", str(render[0]), "needs a MuJoCo scenario (walker.backend = 'mujoco')")
     batch = build_batch([scenario], method)
     recorder = FrameRecorder.attach(batch.backend)
     log = run_batch(batch, trace=trace)
-    return log, write_render(batch.backend, recorder, *render)
+    return log, lambda video, strip: write_render(batch.backend, recorder, video, strip)
 
 
 def _simulate(args) -> int:
-    plot = _check_plot_path(args.plot) if args.plot else None  # before any work
-    if args.render:  # before any work: the path, the MP4 writer, an offscreen GL context
-        from footplace.sim.mujoco.render import check_render_target
+    with OutputFiles() as outputs:  # every output path checked, and staged, before any work
+        plot = steps_csv = render = None
+        if args.plot is not None:
+            plot = outputs.add(
+                "--plot",
+                args.plot,
+                suffixes=PLOT_FORMATS,
+                example="v.png",
+                note="the ending picks the format",
+            )
+        if args.steps_csv is not None:
+            steps_csv = outputs.add("--steps-csv", args.steps_csv)
+        if args.render is not None:  # the path, the MP4 writer, an offscreen GL context
+            from footplace.sim.mujoco.render import check_render_target
 
-        render = check_render_target(args.render)
+            render = check_render_target(str(check_output_path("--render", args.render)))
+            staged_render = [outputs.add("--render", str(path)) for path in render]
+        from footplace.experiments import load_scenario, simulate
+        from footplace.experiments.metrics import check_run_length
+
+        overrides = list(args.set or []) + ([f"seed={args.seed}"] if args.seed is not None else [])
+        scenario = load_scenario(args.scenario).with_overrides(overrides)
+        check_run_length(scenario.walker.steps)  # before any work
+        if render is not None and scenario.walker.backend != "mujoco":
+            raise ConfigError("--render", args.render, "needs a MuJoCo scenario (walker.backend = 'mujoco')")
+        if render is None:
+            log = simulate(scenario, args.method, trace=plot is not None)
+        else:
+            log, write_video = _simulate_rendered(scenario, args.method, trace=plot is not None)
+        result = _simulate_result(args.method, scenario, log)
+        if steps_csv is not None:
+            from footplace.experiments.export import write_steps_csv
+
+            outputs.write(steps_csv, lambda path: write_steps_csv(log, path))
+        if plot is not None:
+            from footplace.plots import figure_run
+
+            figure = figure_run(log, args.method, f"{scenario.name}: {args.method}")
+            outputs.write(plot, lambda path: _save_figure(figure, path))
+        if render is not None:
+            outputs.write(staged_render[0], lambda _: write_video(*staged_render))
+            result["render"] = [str(path) for path in render]
+        outputs.commit()
+    if args.json:
+        print(json.dumps(_json_ready(result), allow_nan=False))
     else:
-        render = None
-    from footplace.experiments import evaluate, load_scenario, simulate
+        _print_result(result, scenario, log)
+        if plot is not None:
+            print(f"{'plot':>18}: {args.plot}")
+        if render is not None:
+            print(f"{'render':>18}: {render[0]} (filmstrip {render[1]})")
+    return 0
+
+
+def _simulate_result(method: str, scenario, log) -> dict:
+    """What ``simulate`` reports of walker 0's run: metrics, fall, final and nominal coefficients."""
+    from footplace.experiments import evaluate
     from footplace.models import nominal_alpha, nominal_beta
 
-    steps_csv = _check_output_file("--steps-csv", args.steps_csv) if args.steps_csv else None
-    from footplace.experiments.metrics import check_run_length
-
-    overrides = list(args.set or []) + ([f"seed={args.seed}"] if args.seed is not None else [])
-    scenario = load_scenario(args.scenario).with_overrides(overrides)
-    check_run_length(scenario.walker.steps)  # before any work
-    if render is not None and scenario.walker.backend != "mujoco":
-        raise ConfigError("--render", args.render, "needs a MuJoCo scenario (walker.backend = 'mujoco')")
-    if render is None:
-        log = simulate(scenario, args.method, trace=plot is not None)
-    else:
-        log, render = _simulate_rendered(scenario, args.method, render, trace=plot is not None)
     metrics = evaluate(log, step_width=[scenario.walker.step_width]).row(0)
     fall_step, fall_time, fall_reason = _fall(log, scenario)
     result = {
         "scenario": scenario.name,
-        "method": args.method,
+        "method": method,
         "sse_true": metrics["sse_true"],
         "sse_measured": metrics["sse_measured"],
         "convergence_time": metrics["convergence_time"],
@@ -291,25 +238,7 @@ def _simulate(args) -> int:
     if scenario.walker.axes > 1:  # per axis, next to the fields above (their norm over the axes)
         for key in ("sse_true_x", "sse_true_y", "sse_measured_x", "sse_measured_y", "step_width_error"):
             result[key] = metrics[key]
-    if steps_csv is not None:
-        from footplace.experiments.export import write_steps_csv
-
-        write_steps_csv(log, steps_csv)
-    if plot is not None:
-        from footplace.plots import figure_run
-
-        _save_figure(figure_run(log, args.method, f"{scenario.name}: {args.method}"), plot)
-    if render is not None:
-        result["render"] = [str(path) for path in render]
-    if args.json:
-        print(json.dumps(result))
-    else:
-        _print_result(result, scenario, log)
-        if plot is not None:
-            print(f"{'plot':>18}: {plot}")
-        if render is not None:
-            print(f"{'render':>18}: {render[0]} (filmstrip {render[1]})")
-    return 0
+    return result
 
 
 def _print_result(result: dict, scenario, log) -> None:
@@ -366,19 +295,6 @@ def _print_result(result: dict, scenario, log) -> None:
         print(f"{key:>18}: {value}")
 
 
-def _check_output_file(flag: str, value: str) -> Path:
-    """An output file path whose folder exists and which is not a folder itself (checked before work)."""
-    path = Path(value)
-    if path.is_dir():
-        raise ConfigError(flag, value, "is a folder; give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise ConfigError(flag, value, f"its folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ConfigError(flag, value, f"its folder {str(parent)!r} is not writable")
-    return path
-
-
 def _calibrate(args) -> int:
     from footplace.experiments import calibrate_lowpass
 
@@ -399,7 +315,7 @@ def _calibrate(args) -> int:
 
 
 def _noise_study(args) -> int:
-    out = _OutputFolder("--out", args.out)  # before any work
+    out = OutputFolder("--out", args.out)  # before any work
     try:
         from footplace._validate import positive_int
         from footplace.experiments.noise_study import run_noise_study
@@ -486,10 +402,15 @@ def _benchmark(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line, like every other error: exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"footplace: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="footplace", description="Robust foot-placement control for walking robots."
-    )
+    parser = _Parser(prog="footplace", description="Robust foot-placement control for walking robots.")
     parser.add_argument("--version", action="version", version=f"footplace {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 

@@ -15,26 +15,31 @@ moved in last, so a folder with a ``run.json`` holds one run's outputs.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
+import stat
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from footplace.benchmark.errors import BenchmarkError
+from footplace.plots.style import FORMATS
 
-__all__ = ["OUTPUTS", "OutLock", "publish"]
+__all__ = ["FIGURES", "OUTPUTS", "OutLock", "publish"]
+
+FIGURES = ("error_vs_lag", "error_vs_noise", "heatmap_true_error")
+"""The benchmark's figures, each written as ``NAME.png``, ``.svg`` or ``.pdf`` (``--format``)."""
 
 OUTPUTS = (
     "results.parquet",
     "results.csv",
     "summary.csv",
     "leaderboard.md",
-    "error_vs_lag.png",
-    "error_vs_noise.png",
-    "heatmap_true_error.png",
+    *(f"{name}.{fmt}" for name in FIGURES for fmt in FORMATS),
     "run.json",
 )
-"""Every final output a benchmark may write (a previous run's ones it did not write are removed)."""
+"""Every final output a benchmark may write (a previous run's ones it did not write are removed,
+whatever their format: a png run into a folder of svg figures leaves no svg)."""
 
 _MANIFEST = "run.json"
 
@@ -54,9 +59,10 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _holder(path: Path) -> int | None:
+def _holder(fd: int) -> int | None:
+    """The pid written in the open lock file ``fd``, if any."""
     try:
-        text = path.read_text().strip()
+        text = os.pread(fd, 32, 0).decode().strip()
     except (OSError, UnicodeDecodeError):
         return None
     return int(text) if text.isdigit() else None
@@ -82,18 +88,26 @@ class OutLock:
         )
 
     def __enter__(self):
-        try:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
+        try:  # never through a link: a symlinked (or hard-linked) .lock must not truncate its target
+            fd = os.open(self.path, flags, 0o644)
         except OSError as exc:
-            raise BenchmarkError(f"cannot lock {str(self.out)!r}: {exc.strerror}") from None
+            what = "is a symbolic link" if exc.errno == errno.ELOOP else exc.strerror
+            raise BenchmarkError(f"cannot lock {str(self.out)!r}: {str(self.path)!r} {what}") from None
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_nlink != 1:
+            os.close(fd)
+            what = "is not a regular file" if not stat.S_ISREG(info.st_mode) else "has other hard links"
+            raise BenchmarkError(f"cannot lock {str(self.out)!r}: {str(self.path)!r} {what}; remove it")
         if fcntl is not None:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
+                pid = _holder(fd)
                 os.close(fd)
-                raise self._busy(_holder(self.path)) from None
+                raise self._busy(pid) from None
         else:  # pragma: no cover - not POSIX
-            pid = _holder(self.path)
+            pid = _holder(fd)
             if pid is not None and pid != os.getpid() and _alive(pid):
                 os.close(fd)
                 raise self._busy(pid)

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import footplace
+from footplace._outputs import check_output_path
 from footplace.benchmark.checks import Limits, check_points, parse_limits
 from footplace.benchmark.errors import BenchmarkError, CorruptPartError
 from footplace.benchmark.execute import (
@@ -279,7 +280,7 @@ def run_benchmark(
             f"limit of {limits.runs} (raise it with --limit runs=N)",
         )
     check_points(points, methods, limits)
-    out = Path(out)
+    out = check_output_path("--out", out)  # a name too long, a symbolic-link loop
     if out.exists() and not out.is_dir():
         raise BenchmarkError(f"output {str(out)!r} exists and is not a directory")
     parts_dir = out / "parts"

@@ -48,7 +48,7 @@ def steps_table(log: StepLog, walker: int = 0) -> list[dict]:
 def write_steps_csv(log: StepLog, path, walker: int = 0) -> Path:
     """Write :func:`steps_table` to ``path`` (a temporary file renamed into place: whole or absent)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".steps-{os.getpid()}.csv.tmp")  # short: ``path`` may be as long as a name can be
     try:
         with open(tmp, "w", newline="") as file:
             writer = csv.DictWriter(file, fieldnames=list(STEP_COLUMNS))
