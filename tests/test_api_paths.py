@@ -445,8 +445,8 @@ def test_tiny_height_with_long_steps_names_both():
     ],
 )
 def test_build_batch_refuses_before_allocating(assignments, field):
-    scenario = scenario_with(*assignments)
-    assert_rejected(lambda: build_batch([scenario], "online"), field, FootplaceError)
+    # a float step count (1e12) is refused by the scenario itself, an integer one by build_batch
+    assert_rejected(lambda: build_batch([scenario_with(*assignments)], "online"), field, FootplaceError)
 
 
 def test_ten_million_walkers_are_refused_before_allocating():

@@ -341,8 +341,8 @@ def check_run_size(
         field = "walker.dt" if m > _FINE_TICKS else "walker.steps"
         raise ConfigError(
             field,
-            values.get(field, steps if field == "walker.steps" else m),
-            f"{int(steps):g} steps × {m} ticks per step = {ticks:.3g} ticks, above the limit of "
+            _short(values.get(field, steps if field == "walker.steps" else m)),
+            f"{_short(int(steps))} steps × {m} ticks per step = {_short(ticks)} ticks, above the limit of "
             f"{limits.ticks:.3g} (raise ResourceLimits.ticks)",
         )
     parts = {

@@ -135,6 +135,7 @@ def _norm(error):
     return np.abs(error[..., 0]) if error.shape[-1] == 1 else np.sqrt(np.sum(error**2, axis=-1))
 
 
+@np.errstate(over="ignore")  # a walker's error overflows only once it is far beyond its reach (fallen)
 def evaluate(
     log: StepLog, *, events=None, steady_steps=STEADY_STEPS, tolerance=TOLERANCE, step_width=None
 ) -> Metrics:

@@ -16,11 +16,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from footplace._validate import ResourceLimits, check_run_size
+from footplace._validate import DEFAULT_LIMITS, ResourceLimits, check_run_size
 from footplace.control import RobotKnowledge
 from footplace.control.registry import resolve_policy
 from footplace.errors import ConfigError, UnknownNameError
-from footplace.models import gait_rms, time_constant
+from footplace.experiments.scenario import per_axis
+from footplace.models import gait_rms, lateral_gait_rms, time_constant
 
 __all__ = ["check_batch", "check_policy_tables"]
 
@@ -69,18 +70,47 @@ def check_batch(scenarios: Sequence, limits: ResourceLimits | None = None) -> No
             "disturbance.push_count": pushed.disturbance.push_count,
         },
     )
+    _check_force_pushes(scenarios, limits)
     for s in scenarios:
         _check_signal_levels(s)
         check_policy_tables(s.policy)
+
+
+def _check_force_pushes(scenarios, limits: ResourceLimits | None) -> None:
+    """``push.count`` (MuJoCo) within the pushes per walker, and its cost within the tick limit.
+
+    The backend checks every push at every tick (about 2 µs each), so a run
+    of m ticks with k pushes costs like k·m ticks: k·m ≤ ``limits.ticks``.
+    """
+    limits = DEFAULT_LIMITS if limits is None else limits
+    for s in scenarios:
+        count = 0 if s.push is None else s.push.count
+        if not count:
+            continue
+        if count > limits.pushes:
+            raise ConfigError(
+                "push.count",
+                count,
+                f"pushes per walker, above the limit of {limits.pushes:.3g} (raise ResourceLimits.pushes)",
+            )
+        ticks = s.walker.steps * max(int(round(s.walker.step_time / s.walker.dt)), 1)
+        if count * ticks > limits.ticks:
+            raise ConfigError(
+                "push.count",
+                count,
+                f"{count} pushes checked at each of {ticks} ticks cost like {count * ticks:.3g} ticks, "
+                f"above the limit of {limits.ticks:.3g} (raise ResourceLimits.ticks)",
+            )
 
 
 def _check_signal_levels(scenario) -> None:
     """The gait RMS the noise is scaled to, and the noise itself, must be finite."""
     w, sensor = scenario.walker, scenario.sensor
     target = w.target_velocity[0] if isinstance(w.target_velocity, tuple) else w.target_velocity
+    scale = 10.0 ** (-float(sensor.snr_db) / 20.0) if math.isfinite(sensor.snr_db) else 0.0
     with np.errstate(all="ignore"):
         rms = np.asarray(gait_rms(target, w.step_time, time_constant(w.com_height)))
-        noise = rms * 10.0 ** (-float(sensor.snr_db) / 20.0) if math.isfinite(sensor.snr_db) else rms * 0
+        noise = rms * scale
     if not np.isfinite(rms).all():
         raise ConfigError(
             "walker.target_velocity",
@@ -88,6 +118,17 @@ def _check_signal_levels(scenario) -> None:
             f"gives a non-finite gait RMS with walker.com_height={w.com_height:g}, "
             f"walker.step_time={w.step_time:g}",
         )
+    if w.axes == 2:  # the lateral sway: the mean lateral velocity and the step width
+        t_c, vy = time_constant(w.com_height), per_axis(w.target_velocity, 2)[1]
+        with np.errstate(all="ignore"):
+            lateral = np.asarray(lateral_gait_rms(vy, w.step_width, w.step_time, t_c))
+            unswayed = np.asarray(lateral_gait_rms(vy, 0.0, w.step_time, t_c))
+            noise = np.concatenate([noise.reshape(-1), (lateral * scale).reshape(-1)])
+        if not np.isfinite(lateral).all():
+            field, value = ("walker.step_width", w.step_width)
+            if not np.isfinite(unswayed).all():
+                field, value = ("walker.target_velocity", list(per_axis(w.target_velocity, 2)))
+            raise ConfigError(field, value, "gives a non-finite lateral gait RMS (the sway overflows)")
     if not np.isfinite(noise).all():
         raise ConfigError("sensor.snr_db", sensor.snr_db, "gives a non-finite noise level")
 

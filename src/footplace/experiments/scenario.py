@@ -37,6 +37,7 @@ import numpy as np
 from footplace._validate import check_step_exponent, finite, non_negative, positive, positive_int, whole_ratio
 from footplace.errors import ConfigError, ScenarioError, UnknownNameError
 from footplace.models import GRAVITY
+from footplace.sim.mujoco.ranges import check_speeds
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
@@ -52,6 +53,11 @@ __all__ = [
     "parse_override",
     "read_toml",
 ]
+
+
+def _is_int(value) -> bool:
+    """An integer, not a bool, not a float with an integral value (TOML ``20``, not ``20.0``)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def _num(name, value):
@@ -150,7 +156,7 @@ class WalkerSpec:
         non_negative("walker.initial_velocity_jitter", jitter)
         if self.backend not in BACKENDS:
             raise UnknownNameError("walker.backend", self.backend, BACKENDS)
-        if isinstance(self.axes, bool) or self.axes not in (1, 2):
+        if not _is_int(self.axes) or self.axes not in (1, 2):
             raise ConfigError("walker.axes", self.axes, "must be 1 (sagittal) or 2 (3D)")
         for name in ("com_height", "step_time", "dt", "reach"):
             positive(f"walker.{name}", _num(f"walker.{name}", getattr(self, name)))
@@ -164,10 +170,12 @@ class WalkerSpec:
                     raise ConfigError(
                         f"walker.{name}", getattr(self, name), "needs a 3D walker (walker.axes = 2)"
                     )
-        if self.initial_stance_side not in (1, -1) or isinstance(self.initial_stance_side, bool):
+        if not _is_int(self.initial_stance_side) or self.initial_stance_side not in (1, -1):
             raise ConfigError(
                 "walker.initial_stance_side", self.initial_stance_side, "must be 1 (left) or -1 (right)"
             )
+        if not _is_int(self.steps):
+            raise ConfigError("walker.steps", self.steps, "must be an integer >= 1 (20, not 20.0)")
         positive_int("walker.steps", self.steps)
         if whole_ratio(self.step_time, self.dt) is None:
             raise ConfigError("walker.dt", self.dt, f"must divide walker.step_time={self.step_time}")
@@ -289,7 +297,10 @@ class CommandSpec:
         for name in ("times", "velocities"):
             if not isinstance(getattr(self, name), (list, tuple)):
                 raise ConfigError(f"command.{name}", getattr(self, name), "must be a list")
-        object.__setattr__(self, "times", tuple(float(t) for t in finite("command.times", list(self.times))))
+        times = finite("command.times", list(self.times))
+        if times.ndim != 1:
+            raise ConfigError("command.times", list(self.times), "must be a list of numbers [s]")
+        object.__setattr__(self, "times", tuple(float(t) for t in times))
         velocities = tuple(_vector("command.velocities", v, 2) for v in self.velocities)
         if len({isinstance(v, tuple) for v in velocities}) > 1:
             raise ConfigError(
@@ -458,7 +469,16 @@ class Scenario:
         """Build and validate from a parsed TOML mapping; unknown keys raise."""
         if not isinstance(data, dict):
             raise ScenarioError(f"{source}: a scenario must be a table")
-        data = _mujoco_shared_values(data)
+        origins = _shared_origins(data)
+        try:
+            return cls._from_tables(_mujoco_shared_values(data), source)
+        except ConfigError as exc:  # a value given once is named where the user gave it
+            if exc.field in origins:
+                raise ConfigError(origins[exc.field], exc.value, exc.reason) from None
+            raise
+
+    @classmethod
+    def _from_tables(cls, data: dict, source: str) -> Scenario:
         top = {}
         for key, value in data.items():
             if key in _SECTIONS:
@@ -565,6 +585,27 @@ def _mujoco_shared_values(data: dict) -> dict:
     return data
 
 
+def _shared_origins(data: dict) -> dict[str, str]:
+    """The fields :func:`_mujoco_shared_values` fills from the other one of their pair → that one.
+
+    ``{"walker.step_time": "gait.step_time"}`` when only ``gait.step_time``
+    was given: an error in the filled value names the field the user set.
+    """
+    walker = data.get("walker")
+    if not isinstance(walker, dict) or walker.get("backend") != "mujoco":
+        return {}
+    tables = {name: data.get(name) if isinstance(data.get(name), dict) else {} for name in _SECTIONS}
+    origins = {}
+    for section, key, other, other_key in _MUJOCO_SHARED:
+        if key not in tables[section] and other_key in tables[other]:
+            origins[f"{section}.{key}"] = f"{other}.{other_key}"
+        if other_key not in tables[other] and key in tables[section]:
+            origins[f"{other}.{other_key}"] = f"{section}.{key}"
+    if "com_height" not in tables["model"]:
+        origins["model.com_height"] = origins.get("walker.com_height", "walker.com_height")
+    return origins
+
+
 def _check_mujoco(scenario: Scenario) -> None:
     """The mujoco-only sections: present only with ``walker.backend = "mujoco"``, filled and consistent."""
     walker = scenario.walker
@@ -612,6 +653,7 @@ def _check_mujoco(scenario: Scenario) -> None:
     push = scenario.push
     if push is not None and walker.axes == 1 and push.direction % 180 != 0:
         raise ConfigError("push.direction", push.direction, "needs a 3D walker (walker.axes = 2)")
+    check_speeds(walker.initial_velocity, walker.initial_velocity_jitter, push, scenario.biped)
 
 
 def _all_keys(scenario: Scenario) -> list[str]:

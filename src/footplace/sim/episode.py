@@ -42,6 +42,7 @@ from footplace._validate import (
     finite_number,
     non_negative_number,
     positive_int,
+    shown,
 )
 from footplace.control import Policy, StepRecord, Touchdown
 from footplace.errors import ConfigError, FootplaceError
@@ -295,6 +296,15 @@ def run_episode(
         ConfigError: a setting does not fit the backend or the policy, or the
             run would exceed ``limits``.
     """
+    for name, value, kind in (
+        ("backend", backend, Backend),
+        ("policy", policy, Policy),
+        ("sensor", sensor, SensorChain),
+    ):
+        if not isinstance(value, kind):
+            raise ConfigError(name, type(value).__name__, f"must be a {kind.__name__}")
+    if limits is not None and not isinstance(limits, ResourceLimits):
+        raise ConfigError("limits", shown(limits), "must be a ResourceLimits (or None)")
     steps = positive_int("walker.steps", steps)
     n, d = backend.n, backend.axes
     check_run_size(

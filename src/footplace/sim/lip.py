@@ -39,6 +39,7 @@ from footplace._validate import (
     positive,
     positive_int,
     positive_number,
+    shown,
     whole_ratio,
 )
 from footplace.errors import ConfigError
@@ -97,7 +98,7 @@ class LipWalker:
         self.axes = positive_int("walker.axes", axes)
         if self.axes > 2:
             raise ConfigError("walker.axes", axes, "must be 1 (sagittal) or 2 (sagittal and lateral)")
-        self.com_height = np.broadcast_to(positive("walker.com_height", com_height), (self.n,))
+        self.com_height = _per_walker("walker.com_height", positive("walker.com_height", com_height), self.n)
         self.step_time = positive_number("walker.step_time", step_time)
         self.dt = positive_number("walker.dt", dt)
         self.ticks_per_step = whole_ratio(self.step_time, self.dt)
@@ -112,7 +113,7 @@ class LipWalker:
         side = np.asarray(initial_stance_side)
         if side.dtype.kind not in "iu" or not np.all((side == 1) | (side == -1)):
             raise ConfigError("walker.initial_stance_side", side.tolist(), "must be +1 (left) or -1 (right)")
-        self.initial_stance_side = np.broadcast_to(side, (self.n,)).astype(np.int8)
+        self.initial_stance_side = _per_walker("walker.initial_stance_side", side, self.n).astype(np.int8)
         self.gravity = check_gravity("gravity", gravity)
         check_step_exponent(
             "walker.com_height", self.com_height, "walker.step_time", self.step_time, self.gravity
@@ -259,7 +260,7 @@ class LipWalker:
     # -- internals -------------------------------------------------------------
     def _distance(self, offset):
         """Horizontal |offset| per walker, ``(n,)``, from ``(d, n)``."""
-        return np.abs(offset[0]) if self.axes == 1 else np.sqrt(np.sum(offset**2, axis=0))
+        return np.abs(offset[0]) if self.axes == 1 else np.hypot(offset[0], offset[1])  # no overflow
 
     def _leaves_reach(self, x, v, remaining):
         """Whether the arc from (x, ẋ) over ``remaining`` [s] ends beyond reach (or now is).
@@ -283,6 +284,14 @@ class LipWalker:
             self._a[stopped] = 1.0
             self._cross[:, :, stopped] = 0.0
             self._v[:, stopped] = 0.0
+
+
+def _per_walker(field, arr, n):
+    """``arr`` broadcast to ``(n,)``: one value, or one per walker."""
+    try:
+        return np.broadcast_to(arr, (n,))
+    except ValueError:
+        raise ConfigError(field, shown(arr), f"needs one value or one per walker (n = {n})") from None
 
 
 def _per_axis(field, value, shape):

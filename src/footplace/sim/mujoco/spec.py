@@ -13,15 +13,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from footplace._validate import finite, non_negative, positive
+from footplace._validate import finite, finite_number, non_negative_number, positive_number
 from footplace.errors import ConfigError
+from footplace.sim.mujoco import ranges
 
 __all__ = ["BipedSpec", "GaitSpec", "PushSpec"]
 
 
 def _check_positive(prefix: str, record: object, names: tuple[str, ...]) -> None:
     for name in names:
-        positive(f"{prefix}.{name}", getattr(record, name))
+        positive_number(f"{prefix}.{name}", getattr(record, name))  # one number: a list is refused
 
 
 @dataclass(frozen=True)
@@ -97,9 +98,9 @@ class BipedSpec:
                 f.name for f in fields(self) if f.name not in ("knee_min", "knee_max", "torsional_friction")
             ),
         )
-        finite("biped.knee_min", self.knee_min)
-        finite("biped.knee_max", self.knee_max)
-        non_negative("biped.torsional_friction", self.torsional_friction)
+        finite_number("biped.knee_min", self.knee_min)
+        finite_number("biped.knee_max", self.knee_max)
+        non_negative_number("biped.torsional_friction", self.torsional_friction)
         if not self.knee_min < 0.0:
             raise ConfigError("biped.knee_min", self.knee_min, "must be < 0 (the knee contracts to swing)")
         if not self.knee_max > 0.0:
@@ -120,6 +121,7 @@ class BipedSpec:
             )
         if not self.hip_width < self.torso_width:
             raise ConfigError("biped.hip_width", self.hip_width, f"must be < torso_width={self.torso_width}")
+        ranges.check_biped(self)  # where MuJoCo simulates it (sizes, masses, servos per timestep)
 
     @property
     def leg_mass(self) -> float:
@@ -182,7 +184,7 @@ class GaitSpec:
 
     def __post_init__(self) -> None:
         _check_positive("gait", self, tuple(f.name for f in fields(self) if f.name != "landing_speed"))
-        non_negative("gait.landing_speed", self.landing_speed)
+        non_negative_number("gait.landing_speed", self.landing_speed)
         if not self.touchdown_lead < self.contact_window:
             raise ConfigError(
                 "gait.contact_window",
@@ -193,6 +195,7 @@ class GaitSpec:
             raise ConfigError("gait.contact_window", self.contact_window, "must be < step_time / 2")
         if not self.fall_height < 1.0:
             raise ConfigError("gait.fall_height", self.fall_height, "must be < 1 (a fraction of com_height)")
+        ranges.check_gait(self)
 
     def check_fits(self, biped: BipedSpec) -> None:
         """Raise unless this gait is reachable by ``biped``'s legs.
@@ -261,11 +264,14 @@ class PushSpec:
             finite(f"push.{name}", value)
         if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)):
             raise ConfigError("push.duration", self.duration, "must be a number")
-        positive("push.duration", self.duration)
+        positive_number("push.duration", self.duration)
         window = self.window
         if not isinstance(window, (list, tuple)) or len(window) != 2:
             raise ConfigError("push.window", window, "must be [start, end] [s]")
-        window = tuple(float(w) for w in finite("push.window", list(window)))
+        window = finite("push.window", list(window))
+        if window.shape != (2,):
+            raise ConfigError("push.window", list(self.window), "must be [start, end] [s], two numbers")
+        window = tuple(float(w) for w in window)
         if not 0.0 <= window[0] <= window[1]:
             raise ConfigError("push.window", list(window), "must be [start, end] with 0 <= start <= end")
         object.__setattr__(self, "window", window)
