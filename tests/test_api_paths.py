@@ -559,3 +559,17 @@ def test_every_shipped_scenario_fits_the_default_limits():
 
     for name in list_scenarios():
         check_batch([load_scenario(name)])
+
+
+# -- issue 17: a record marked invalid changes nothing, not even later placements -------------
+@pytest.mark.parametrize("axes", [1, 2])
+@pytest.mark.parametrize("method", METHODS)
+def test_a_record_marked_invalid_changes_no_later_placement(method, axes):
+    """lip_integral counted an invalid first record as the walk's first step (4 mm later)."""
+    seen, fresh = POLICIES[method](n=1, axes=axes), POLICIES[method](n=1, axes=axes)
+    seen.observe(record(n=1, d=axes, velocity_final=np.full((1, axes), 7.0)), valid=[False])
+    for k in range(12):
+        step = record(n=1, d=axes, velocity_final=np.full((1, axes), 0.4 + 0.01 * k))
+        seen.observe(step)
+        fresh.observe(step)
+    np.testing.assert_array_equal(seen.plan(touchdown(n=1, d=axes)), fresh.plan(touchdown(n=1, d=axes)))

@@ -205,3 +205,162 @@ def test_the_docs_example_is_the_example_package_code():
         line = line.split("  #")[0].rstrip()
         if line.strip() and not line.strip().startswith(('"""', "#")):
             assert line in code, line
+
+
+# -- issue 17: a misbehaving plug-in is one line naming it, never a silent LIP ---------------
+PLUGIN_HEADER = """
+import numpy as np
+from footplace.control import Policy
+
+
+class Mine(Policy):
+    name = "mine"
+
+"""
+
+MISBEHAVIOURS = {
+    "none": "    def place(self, x0, v0, vd):\n        return None\n",
+    "shape": "    def place(self, x0, v0, vd):\n        return np.zeros(self.batch + 1)\n",
+    "complex": "    def place(self, x0, v0, vd):\n        return self.lip_placement(x0, v0, vd) + 1e-9j\n",
+    "place_raises": "    def place(self, x0, v0, vd):\n        return 1 / 0\n",
+    "learn_raises": (
+        "    def place(self, x0, v0, vd):\n        return self.lip_placement(x0, v0, vd)\n\n"
+        "    def learn(self, record, valid):\n        raise KeyError('window')\n"
+    ),
+    "setup_raises": (
+        "    def place(self, x0, v0, vd):\n        return self.lip_placement(x0, v0, vd)\n\n"
+        "    def setup(self):\n        raise RuntimeError('no model file')\n"
+    ),
+}
+
+
+def write_plugin(folder: Path, module: str, body: str) -> None:
+    (folder / f"{module}.py").write_text(PLUGIN_HEADER + body)
+
+
+def run_cli(capfd, *argv):
+    from footplace.cli import main
+
+    capfd.readouterr()
+    status = main(list(argv))
+    out, err = capfd.readouterr()
+    return status, out, err
+
+
+def assert_one_line(status, err, *needles):
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.startswith("footplace: error: "), err
+    for needle in needles:
+        assert needle in err, (needle, err)
+
+
+@pytest.mark.parametrize(
+    ("source", "needles"),
+    [
+        ("raise RuntimeError('needs a GPU')\n", ["raised RuntimeError: needs a GPU"]),
+        ("def broken(:\n", ["raised SyntaxError"]),
+        ("import sys\nsys.exit(3)\n", ["raised SystemExit"]),
+    ],
+)
+def test_a_plugin_module_that_fails_to_import_is_one_line(source, needles, tmp_path, monkeypatch, capfd):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = f"broken_{abs(hash(source)) % 10**6}"
+    (tmp_path / f"{module}.py").write_text(source)
+    status, _, err = run_cli(capfd, "simulate", "--scenario", "case1", "--method", f"{module}:Mine")
+    assert_one_line(status, err, f"method='{module}:Mine'", *needles)
+
+
+@pytest.mark.parametrize("method", [".x:Y", "a..b:Y", "x:Y.", "x:1Y"])
+def test_an_import_path_that_is_no_module_path_is_one_line(method, capfd):
+    status, _, err = run_cli(capfd, "simulate", "--scenario", "case1", "--method", method)
+    assert_one_line(status, err, f"method={method!r}", "package.module:ClassName")
+
+
+@pytest.mark.parametrize(
+    ("kind", "needles"),
+    [
+        ("none", ["place returned None"]),
+        ("shape", ["place returned shape (2,)"]),
+        ("complex", ["place returned complex"]),
+        ("place_raises", ["place raised ZeroDivisionError"]),
+        ("learn_raises", ["learn raised KeyError"]),
+        ("setup_raises", ["setup raised RuntimeError: no model file"]),
+    ],
+)
+def test_a_plugin_that_misbehaves_in_simulate_is_one_line_naming_it(
+    kind, needles, tmp_path, monkeypatch, capfd
+):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = f"misbehaving_{kind}"
+    write_plugin(tmp_path, module, MISBEHAVIOURS[kind])
+    status, out, err = run_cli(
+        capfd, "simulate", "--scenario", "case1", "--method", f"{module}:Mine", "--set", "walker.steps=20"
+    )
+    assert_one_line(status, err, f"controller 'mine' ({module}.Mine)", *needles)
+    assert "Traceback" not in err and out == ""
+
+
+NONFINITE = {
+    "nan": "    def place(self, x0, v0, vd):\n        return np.full(self.batch, np.nan)\n",
+    "inf": "    def place(self, x0, v0, vd):\n        return np.full(self.batch, np.inf)\n",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(NONFINITE))
+def test_a_nonfinite_plugin_placement_freezes_the_walker_and_is_reported(kind, tmp_path, monkeypatch, capfd):
+    pytest.importorskip("pandas")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = f"nonfinite_{kind}"
+    write_plugin(tmp_path, module, NONFINITE[kind])
+    method = f"{module}:Mine"
+    status, out, err = run_cli(
+        capfd, "simulate", "--scenario", "case1", "--method", method, "--set", "walker.steps=20", "--json"
+    )
+    assert status == 0, err
+    result = json.loads(out)
+    assert result["fall_step"] == 1 and "non-finite placement" in result["fall_reason"]
+
+    bench = tmp_path / "bench"
+    status, out, err = run_cli(
+        capfd, "benchmark", "--scenarios", "case1", "--methods", f"lip,{method}", "--seeds", "2",
+        "--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(bench),
+    )  # fmt: skip
+    assert status == 0, err
+    rows = list(csv.DictReader((bench / "results.csv").open()))
+    assert [r["status"] for r in rows if r["controller"] == method] == ["nonfinite"] * 2
+    assert [r["status"] for r in rows if r["controller"] == "lip"] == ["ok"] * 2
+    board = (bench / "leaderboard.md").read_text()
+    cells = [c.strip() for c in next(r for r in board.splitlines() if method in r).strip("|").split("|")]
+    assert cells[7] == "100.0 %", cells  # the "non-finite / error" column: every seed
+
+
+CHANGING = (
+    PLUGIN_HEADER
+    + "    def place(self, x0, v0, vd):\n        return self.lip_placement(x0, v0, vd) + OFFSET\n"
+)
+
+
+def test_editing_a_plugin_recomputes_its_parts(tmp_path):
+    pytest.importorskip("pandas")
+    module = tmp_path / "editable_plugin.py"
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    out = tmp_path / "bench"
+    args = ["benchmark", "--scenarios", "case1", "--methods", "editable_plugin:Mine", "--seeds", "2"]
+    args += ["--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(out)]
+
+    def run(offset):
+        module.write_text(CHANGING.replace("OFFSET", repr(offset)))
+        done = _run(env, *args, timeout=120)
+        assert done.returncode == 0, done.stderr
+        rows = list(csv.DictReader((out / "results.csv").open()))
+        return done.stdout, [float(r["sse_true"]) for r in rows]
+
+    first_out, first = run(0.0)
+    again_out, again = run(0.0)
+    assert "(0 computed, 1 resumed)" in again_out and again == first  # the same code: resumed
+    edited_out, edited = run(0.02)
+    assert "(1 computed, 0 resumed)" in edited_out, edited_out
+    assert edited != first
+    manifest = json.loads((out / "run.json").read_text())
+    assert set(manifest["plugin_fingerprints"]) == {"editable_plugin:Mine"}

@@ -19,7 +19,13 @@ from footplace.control import (
     check_measurement,
     make_policy,
 )
-from footplace.errors import ConfigError, FootplaceError, MeasurementError, UnknownNameError
+from footplace.errors import (
+    ConfigError,
+    FootplaceError,
+    MeasurementError,
+    NonFinitePlacementError,
+    UnknownNameError,
+)
 from footplace.estimation import step_weights, tikhonov_solve
 from footplace.models import (
     end_velocity,
@@ -331,7 +337,7 @@ def test_counts_follow_valid_mask(rng):
 
 
 class NanPlan(LipPolicy):
-    """A policy whose own rule breaks for walker 0 (Policy.plan must fall back to LIP)."""
+    """A policy whose own rule breaks for walker 0 (it does not declare the LIP fallback)."""
 
     def place(self, x0, v0, vd):
         p = self.lip_placement(x0, v0, vd) + 0.1
@@ -339,13 +345,28 @@ class NanPlan(LipPolicy):
         return p
 
 
-def test_plan_falls_back_to_lip_for_nonfinite_rule(rng):
-    policy = NanPlan(n=3)
+class NanPlanWithFallback(NanPlan):
+    """The same rule, declaring that the fixed LIP law stands in where it breaks."""
+
+    lip_fallback = True
+
+
+def test_plan_falls_back_to_lip_for_nonfinite_rule_only_where_declared(rng):
     x0, v0, vd = rng.uniform(-0.2, 0, 3), rng.uniform(0.3, 0.7, 3), np.full(3, 0.5)
+    policy = NanPlanWithFallback(n=3)
     p = policy.plan(x0, v0, vd)
     lip = policy.lip_placement(x0, v0, vd)
     assert p[0] == lip[0]
     np.testing.assert_allclose(p[1:], lip[1:] + 0.1, rtol=1e-15)
+
+    policy = NanPlan(n=3)  # not declared, and not inherited from LipPolicy: walker 0 is frozen
+    assert LipPolicy.lip_fallback and not NanPlan.lip_fallback
+    with pytest.raises(NonFinitePlacementError) as info:
+        policy.plan(x0, v0, vd)
+    assert info.value.walkers.tolist() == [True, False, False]
+    assert info.value.placement[0] == 0.0
+    np.testing.assert_allclose(info.value.placement[1:], lip[1:] + 0.1, rtol=1e-15)
+    assert "test_policies.NanPlan" in str(info.value) and "\n" not in str(info.value)
 
 
 @settings(max_examples=60, deadline=None)

@@ -12,6 +12,8 @@ __all__ = [
     "FootplaceError",
     "ConfigError",
     "MeasurementError",
+    "NonFinitePlacementError",
+    "PolicyError",
     "ScenarioError",
     "UnknownNameError",
 ]
@@ -47,6 +49,48 @@ class MeasurementError(FootplaceError, ValueError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field}={value!r}: {reason}")
+
+
+class PolicyError(FootplaceError):
+    """A controller broke its contract: a hook raised, or returned what is not a placement.
+
+    Raised by :class:`~footplace.control.Policy` around a subclass's hooks
+    (``place``, ``learn``, ``setup``, ``forget``, ``current_alpha``,
+    ``current_beta``), so that a plug-in's bug is one line naming it; the
+    original exception is chained (``__cause__``).
+
+    Attributes:
+        policy: the controller, ``'name' (module.Class)``.
+        hook: the hook that misbehaved.
+        reason: what it did.
+    """
+
+    def __init__(self, policy: str, hook: str, reason: str) -> None:
+        self.policy = policy
+        self.hook = hook
+        self.reason = reason
+        super().__init__(f"controller {policy}: {hook} {reason}")
+
+
+class NonFinitePlacementError(PolicyError):
+    """A controller planned a non-finite placement for some walkers (its own law, not the input).
+
+    :meth:`~footplace.control.Policy.plan` raises it instead of returning a
+    NaN; the episode loop freezes those walkers (status ``NONFINITE_PLACEMENT``)
+    and walks the others with :attr:`placement`.
+
+    Attributes:
+        walkers: ``(n,)`` bool, the walkers without a finite placement.
+        placement: the planned placements with those walkers' rows 0 [m], as
+            :meth:`~footplace.control.Policy.plan` would have returned them.
+        clamped: ``(n,)`` bool, the walkers whose placement was clamped to the reach.
+    """
+
+    def __init__(self, policy: str, reason: str, walkers, placement, clamped) -> None:
+        self.walkers = walkers
+        self.placement = placement
+        self.clamped = clamped
+        super().__init__(policy, "place", reason)
 
 
 class ScenarioError(FootplaceError):

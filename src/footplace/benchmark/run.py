@@ -57,7 +57,15 @@ from footplace.benchmark.outdir import OutLock, publish
 from footplace.benchmark.points import select_points
 from footplace.benchmark.progress import Progress, starting
 from footplace.benchmark.report import leaderboard, summarize, tidy_table
-from footplace.benchmark.tasks import DEFAULT_BATCH_SIZE, code_fingerprint, error_rows, normalize, plan_tasks
+from footplace.benchmark.tasks import (
+    DEFAULT_BATCH_SIZE,
+    code_fingerprint,
+    error_rows,
+    normalize,
+    plan_tasks,
+    task_code,
+)
+from footplace.control.registry import plugin_fingerprint
 from footplace.errors import ConfigError
 from footplace.plots.style import DPI, FORMATS
 
@@ -336,8 +344,8 @@ def run_benchmark(
                     for task, result in executor.run(pending):
                         if isinstance(result, BaseException):
                             reason = f"lost by the executor: {type(result).__name__}: {result}"
-                        elif result.fingerprint != code_fingerprint():
-                            reason = "lost: the worker ran other footplace code"
+                        elif result.fingerprint != task_code(task.method):
+                            reason = "lost: the worker ran other footplace or plug-in code"
                         else:
                             reason = result.error
                         if reason:
@@ -367,6 +375,7 @@ def run_benchmark(
             manifest = {
                 "footplace": footplace.__version__,
                 "code_fingerprint": code_fingerprint(),
+                "plugin_fingerprints": {m: plugin_fingerprint(m) for m in methods if plugin_fingerprint(m)},
                 "scenarios": names,
                 "controllers": methods,
                 "seeds": seeds,

@@ -33,6 +33,7 @@ import numpy as np
 
 import footplace
 from footplace.benchmark.points import ScenarioPoint
+from footplace.control.registry import plugin_fingerprint
 from footplace.experiments.metrics import Metrics, evaluate
 from footplace.experiments.runner import batch_key, build_batch, run_batch
 from footplace.sim import Status
@@ -51,6 +52,7 @@ __all__ = [
     "normalize",
     "plan_tasks",
     "run_task",
+    "task_code",
 ]
 
 FORMAT = 1
@@ -152,7 +154,7 @@ class TaskResult:
 
     Attributes:
         key: the task's key.
-        fingerprint: :func:`code_fingerprint` on the worker.
+        fingerprint: :func:`task_code` on the worker (footplace's code and the plug-in's).
         rows: column → list, one entry per walker (see :data:`COLUMNS`).
         error: ``""``, or the exception that failed the batch (then every
             row has status ``error``; such a result is never stored as a
@@ -170,10 +172,16 @@ class TaskResult:
         return bool(self.error)
 
 
-def _task_key(method: str, units) -> str:
+def task_code(method: str) -> str:
+    """The code a task of ``method`` runs: footplace's simulation code and the plug-in's own."""
+    plugin = plugin_fingerprint(method)
+    return code_fingerprint() if not plugin else f"{code_fingerprint()}+{plugin}"
+
+
+def _task_key(method: str, units, code: str) -> str:
     spec = {
         "format": FORMAT,
-        "code": code_fingerprint(),
+        "code": code,
         "method": method,
         "walkers": [
             [point.scenario.to_dict(), point.sweep, point.sweep_value, list(seeds)] for point, seeds in units
@@ -210,6 +218,7 @@ def plan_tasks(
     seeds = tuple(int(s) for s in seeds)
     tasks = []
     for method in methods:
+        code = task_code(method)
         groups: dict[tuple, list] = {}
         for point in points:
             groups.setdefault(_batch_signature(point, method), []).append(point)
@@ -235,7 +244,7 @@ def plan_tasks(
                             method,
                             tuple(p for p, _ in part),
                             tuple(c for _, c in part),
-                            _task_key(method, part),
+                            _task_key(method, part, code),
                         )
                     )
     return tasks
@@ -284,14 +293,14 @@ def run_task(task: Task) -> TaskResult:
             metrics = evaluate(log, events=batch.push_times)
     except Exception as exc:  # a controller bug must not end the sweep, but fails the run
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
-        return TaskResult(task.key, code_fingerprint(), error_rows(task, message), error=message)
+        return TaskResult(task.key, task_code(task.method), error_rows(task, message), error=message)
     rows = _context_rows(task)
     rows["status"] = [STATUS.get(int(code), f"status {int(code)}") for code in log.status[-1]]
     rows["error"] = [""] * task.walkers
     for name in METRICS:
         values = getattr(metrics, name)
         rows[name] = [bool(v) for v in values] if name in BOOLEAN_METRICS else values.astype(float).tolist()
-    return TaskResult(task.key, code_fingerprint(), rows)
+    return TaskResult(task.key, task_code(task.method), rows)
 
 
 def normalize(frame):

@@ -64,7 +64,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from footplace._validate import DEFAULT_LIMITS, ResourceLimits, positive_int, shown
 from footplace.control.knowledge import RobotKnowledge
-from footplace.errors import ConfigError, MeasurementError, UnknownNameError
+from footplace.errors import (
+    ConfigError,
+    FootplaceError,
+    MeasurementError,
+    NonFinitePlacementError,
+    PolicyError,
+    UnknownNameError,
+)
 from footplace.models import nominal_alpha, nominal_beta, time_constant
 
 __all__ = ["HOOK_NAMES", "NoOptions", "Policy", "StepRecord", "Touchdown", "check_measurement"]
@@ -242,9 +249,15 @@ class Policy(ABC):
     * :meth:`place` ``(x0, v0, vd) -> (n·d,)`` (required): the placement
       p^{n+1} [m] from the measured x̃_0^n [m], x̃̇_0^n [m/s] and the target
       ẋ_d^{n+1} [m/s]; :attr:`plan_side` holds s_n. It must not change the
-      policy's state (``plan`` may be called again mid-step). A non-finite
-      entry falls back to the LIP placement; the base class then clamps to
-      the reach and unfolds.
+      policy's state (``plan`` may be called again mid-step). It must return
+      real numbers of that shape (None, another shape or a complex value is
+      a :class:`~footplace.errors.PolicyError`, never cast). A non-finite
+      entry where the fixed LIP law is finite is the controller's own fault:
+      :meth:`plan` raises :class:`~footplace.errors.NonFinitePlacementError`
+      (the episode freezes those walkers, status ``NONFINITE_PLACEMENT``),
+      unless the class declares :attr:`lip_fallback` (the built-ins do),
+      which uses the LIP placement there. The base class then clamps to the
+      reach and unfolds.
     * :meth:`learn` ``(record, valid)`` (optional): take in a completed step,
       a :class:`StepRecord` of ``(n·d,)`` arrays; ``valid`` is None (all
       present) or a ``(n·d,)`` bool mask, never all False. Entries where
@@ -261,7 +274,10 @@ class Policy(ABC):
 
     The base class owns validation, folding, mirroring, the fallback and
     the clamp, so a rejected call (a :class:`MeasurementError`) reaches no
-    hook and changes no state. The hooks' names before release 1.0
+    hook and changes no state. Anything a hook raises but a
+    :class:`~footplace.errors.FootplaceError` becomes a
+    :class:`~footplace.errors.PolicyError` naming the class and the hook (the
+    original chained), so a plug-in's bug is one line at the command line. The hooks' names before release 1.0
     (``_plan``, ``_observe``, ``_reset``, ``_build``, ``_alpha``, ``_beta``,
     :data:`HOOK_NAMES`) still work for one release, with a
     ``DeprecationWarning`` when the subclass is defined.
@@ -298,9 +314,20 @@ class Policy(ABC):
     name: ClassVar[str] = "policy"
     Options: ClassVar[type] = NoOptions
     """The frozen dataclass of this policy's own options (validated on construction)."""
+    lip_fallback: ClassVar[bool] = False
+    """Where :meth:`place` gives a non-finite placement from finite inputs, use the fixed-LIP one.
+
+    Declared by a class for itself, never inherited (a subclass that does not
+    set it has it False): the built-in controllers declare it (an estimate
+    that an absurd but finite record overflowed falls back to the model);
+    for any other class such a walker is frozen (:class:`NonFinitePlacementError`,
+    status ``nonfinite`` in the benchmark), never silently given LIP's placement.
+    """
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
+        if "lip_fallback" not in cls.__dict__:
+            cls.lip_fallback = False
         for old, new in HOOK_NAMES.items():  # the deprecated names, for one release
             if old in cls.__dict__ and new not in cls.__dict__:
                 warnings.warn(
@@ -344,10 +371,12 @@ class Policy(ABC):
         robot = replace(robot or RobotKnowledge(), **{k: v for k, v in changes.items() if k in known})
         try:
             if options is None:
-                options = self.Options()
+                options = self._hook("Options", self.Options)
             elif not isinstance(options, self.Options):
                 raise ConfigError("options", options, f"must be a {self.Options.__qualname__}")
-            options = replace(options, **{k: v for k, v in changes.items() if k in option_names})
+            options = self._hook(
+                "Options", replace, options, **{k: v for k, v in changes.items() if k in option_names}
+            )
         except ConfigError as exc:
             field = exc.field
             if field.startswith("policy.") and not field.startswith(f"policy.{self.name}."):
@@ -380,14 +409,13 @@ class Policy(ABC):
         self._beta0 = nominal_beta(self.com_height, self.step_time, self.gravity)  # (n·d, 3)
         self.carry = np.tile(np.array([1.0, -1.0 if self._mirrored else 1.0][: self.axes]), self.n)
         """c per folded entry: +1, or −1 on the mirrored lateral axis (see the module docstring)."""
-        self._observations = 0
         self._no_side = np.zeros(self.batch)
         self._no_side.flags.writeable = False
         self.plan_side = self._no_side
         self.max_placement = robot.max_placement
         self.clamped = np.zeros(self.n, dtype=bool)
         try:
-            self.setup()
+            self._hook("setup", self.setup)
         except ConfigError as exc:
             field = exc.field
             if field.startswith("policy.") and not field.startswith(f"policy.{self.name}."):
@@ -398,6 +426,21 @@ class Policy(ABC):
         opts = ", ".join(f"{f.name}={getattr(self.options, f.name)!r}" for f in fields(self.options))
         frame = f", lateral_frame={self.lateral_frame!r}" if self.axes > 1 else ""
         return f"{type(self).__name__}(n={self.n}, axes={self.axes}{frame}{', ' if opts else ''}{opts})"
+
+    def _who(self) -> str:
+        """This controller in a message: its name and class, ``'mine' (mypkg.module.Mine)``."""
+        cls = type(self)
+        return f"{self.name!r} ({cls.__module__}.{cls.__qualname__})"
+
+    def _hook(self, hook: str, call, *args, **kwargs):
+        """``call(*args, **kwargs)``; anything it raises but a FootplaceError is a :class:`PolicyError`."""
+        try:
+            return call(*args, **kwargs)
+        except FootplaceError:
+            raise
+        except Exception as exc:
+            reason = " ".join(f"raised {type(exc).__name__}: {exc}".split())
+            raise PolicyError(self._who(), hook, reason) from exc
 
     def _check_option_sizes(self, limits):
         """Integer options (window lengths) within ``limits.policy_int``, and their memory within bounds."""
@@ -429,10 +472,9 @@ class Policy(ABC):
     # -- the interface ---------------------------------------------------
     def reset(self) -> None:
         """Forget everything learned; back to the state after construction."""
-        self._observations = 0
         self.plan_side = self._no_side
         self.clamped = np.zeros(self.n, dtype=bool)
-        self.forget()
+        self._hook("forget", self.forget)
 
     def forget(self) -> None:  # noqa: B027 -- an optional hook: a policy without memory has nothing to forget
         """Forget the subclass's learned state."""
@@ -472,7 +514,6 @@ class Policy(ABC):
         if record.target_velocity is not None:
             target = _check_axes("target_velocity", record.target_velocity, n, d, valid)
         side = self._check_side(record.stance_side)
-        self._observations += 1
         if valid is not None:
             if valid.all():
                 valid = None  # nothing missing: the unmasked path
@@ -492,7 +533,7 @@ class Policy(ABC):
         # finite but absurd records (1e300) may overflow a learned estimate; plan() then falls
         # back to the LIP placement and clamps to the reach, so no warning is raised here
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            self.learn(folded_record, valid)
+            self._hook("learn", self.learn, folded_record, valid)
 
     def plan(
         self,
@@ -525,8 +566,14 @@ class Policy(ABC):
 
         Raises:
             MeasurementError: an input is not a real number, not finite or does
-                not fit ``(n, d)``, or the placement is not finite even with
-                the LIP fallback; the policy's state is unchanged.
+                not fit ``(n, d)``, or even the fixed LIP law gives no finite
+                placement from it; the policy's state is unchanged.
+            NonFinitePlacementError: the controller's own law gave some
+                walkers a non-finite placement where the LIP law is finite
+                (and the class does not declare :attr:`lip_fallback`); it
+                carries the other walkers' placements; the state is unchanged.
+            PolicyError: :meth:`place` raised, or returned what is not an
+                ``(n·d,)`` array of real numbers.
         """
         if isinstance(touchdown, Touchdown):
             x0, v0, vd, stance_side = (
@@ -557,30 +604,61 @@ class Policy(ABC):
         self.plan_side = self._folded_side(side)
         try:
             with np.errstate(over="ignore", invalid="ignore"):
-                placement = np.asarray(self.place(x0, v0, vd), dtype=float)
-                if placement.shape != shape:
-                    raise TypeError(
-                        f"{type(self).__name__}.place returned shape {placement.shape}, "
-                        f"not the folded ({self.batch},) (n·d)"
-                    )
-                if not np.isfinite(placement).all():
+                placement = self._placement_array(self._hook("place", self.place, x0, v0, vd), shape)
+                own = np.isfinite(placement)
+                if not own.all():  # the input's fault if even the fixed LIP law is not finite there
                     fallback = self.lip_placement(x0, v0, vd)
-                    placement = np.where(np.isfinite(placement), placement, fallback)
-            if not np.isfinite(placement).all():
-                i = int(np.flatnonzero(~np.isfinite(placement))[0])
-                raise MeasurementError(
-                    f"velocity[{i // d}]" + (f"[{i % d}]" if d > 1 else ""),
-                    float(v0[i]),
-                    "gives a non-finite placement",
-                )
+                    if not np.isfinite(fallback[~own]).all():
+                        i = int(np.flatnonzero(~own & ~np.isfinite(fallback))[0])
+                        raise MeasurementError(
+                            f"velocity[{i // d}]" + (f"[{i % d}]" if d > 1 else ""),
+                            float(v0[i]),
+                            "gives a non-finite placement",
+                        )
+                    if self.lip_fallback:
+                        placement = np.where(own, placement, fallback)
         except BaseException:
             self.plan_side = previous_side  # a rejected plan changes nothing
             raise
         placement = placement.reshape(n, d)
+        frozen = ~np.isfinite(placement).all(axis=1)  # (n,): the controller's own fault
+        first = placement[frozen][0].tolist() if frozen.any() else None
+        placement = np.where(frozen[:, None], 0.0, placement)
         if self._mirrored:
             placement = placement * nxt
-        placement, self.clamped = self._clamp(placement)
+        placement, clamped = self._clamp(placement)
+        if frozen.any():
+            self.plan_side = previous_side
+            i = int(np.flatnonzero(frozen)[0])
+            raise NonFinitePlacementError(
+                self._who(),
+                f"returned a non-finite placement for {int(frozen.sum())} of {n} walkers "
+                f"(walker {i}: {first[0] if d == 1 else first}); they are frozen",
+                frozen,
+                placement[:, 0] if flat else placement,
+                clamped,
+            )
+        self.clamped = clamped
         return placement[:, 0] if flat else placement
+
+    def _placement_array(self, value, shape) -> NDArray[np.float64]:
+        """What :meth:`place` returned as a float array of ``shape``, or a :class:`PolicyError`.
+
+        A complex value is refused, never cast (its imaginary part would be lost).
+        """
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError, OverflowError):
+            arr = None
+        if arr is None or arr.dtype.kind not in "fiuc":
+            raise PolicyError(self._who(), "place", f"returned {shown(value)!r}, not an array of numbers")
+        if arr.dtype.kind == "c":
+            raise PolicyError(self._who(), "place", "returned complex placements (a placement is real)")
+        if arr.shape != shape:
+            raise PolicyError(
+                self._who(), "place", f"returned shape {arr.shape}, not the folded {shape} (n·d)"
+            )
+        return arr.astype(float)
 
     def _clamp(self, placement):
         """``placement`` ``(n, d)`` scaled back to ``max_placement`` where longer (norm over the axes).
@@ -635,12 +713,12 @@ class Policy(ABC):
     @property
     def alpha(self) -> NDArray[np.float64]:
         """Current velocity-map coefficients α, ``(n, d, 3)`` (eq. (13)), in the mirrored frame."""
-        return self._unfold(self.current_alpha())
+        return self._unfold(self._hook("current_alpha", self.current_alpha))
 
     @property
     def beta(self) -> NDArray[np.float64]:
         """Current placement-map coefficients β, ``(n, d, 3)`` (eq. (20)), in the mirrored frame."""
-        return self._unfold(self.current_beta())
+        return self._unfold(self._hook("current_beta", self.current_beta))
 
     @property
     def alpha0(self) -> NDArray[np.float64]:

@@ -52,6 +52,7 @@ class CapturePointPolicy(Policy):
     """
 
     name = "capture_point"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
 
     def current_beta(self) -> NDArray[np.float64]:
         offset = capture_point_offset(1.0, self.step_time, self.t_c)

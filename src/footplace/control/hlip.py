@@ -110,6 +110,7 @@ class HlipPolicy(Policy):
     """
 
     name = "hlip"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = HlipOptions
 
     def setup(self) -> None:

@@ -69,9 +69,10 @@ class LipIntegralPolicy(LipPolicy):
     Each record must carry the target its step was planned for
     (``StepRecord.target_velocity``, which the robot commanded); planning
     keeps no state, so a rejected or repeated :meth:`plan` changes nothing.
-    The record of the walk's first step (the first :meth:`observe` after
-    construction or :meth:`reset`) is not integrated: the policy did not
-    place the foot that began it.
+    The record of the walk's first step (each walker's first valid record
+    after construction or :meth:`reset`) is not integrated: the policy did
+    not place the foot that began it. A record marked invalid changes
+    nothing, not even which record counts as the first.
 
     Options: :class:`IntegralOptions`.
 
@@ -81,15 +82,18 @@ class LipIntegralPolicy(LipPolicy):
     """
 
     name = "lip_integral"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = IntegralOptions
 
     def setup(self) -> None:
         self.integral_gain = self.options.integral_gain
         self.integral_limit = self.options.integral_limit
         self.integral = np.zeros(self.batch)  # I [m/s]
+        self._started = np.zeros(self.batch, bool)  # a valid record of this entry came before
 
     def forget(self) -> None:
         self.integral[...] = 0.0
+        self._started[...] = False
 
     @property
     def correction(self) -> NDArray[np.float64]:
@@ -104,12 +108,12 @@ class LipIntegralPolicy(LipPolicy):
         super().observe(record, valid)
 
     def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
-        if self._observations < 2:
-            return
-        error = record.velocity_final - record.target_velocity
+        present = np.ones(self.batch, bool) if valid is None else valid
+        error = np.where(present, record.velocity_final - record.target_velocity, 0.0)
         bound = self.integral_limit / self.integral_gain
         updated = np.clip(self.integral + error, -bound, bound)
-        self.integral[...] = updated if valid is None else np.where(valid, updated, self.integral)
+        self.integral[...] = np.where(present & self._started, updated, self.integral)
+        self._started |= present
 
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]

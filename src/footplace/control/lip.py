@@ -21,6 +21,7 @@ class LipPolicy(Policy):
     """
 
     name = "lip"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
 
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]

@@ -103,6 +103,7 @@ class OnlineEstimationPolicy(Policy):
     """
 
     name = "online"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options: ClassVar[type] = OnlineOptions
 
     def setup(self) -> None:

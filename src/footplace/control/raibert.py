@@ -123,6 +123,7 @@ class RaibertPolicy(Policy):
     """
 
     name = "raibert"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = RaibertOptions
 
     def setup(self) -> None:

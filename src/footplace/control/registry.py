@@ -19,8 +19,11 @@ workers (installed, or on their ``PYTHONPATH``).
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import inspect
+import os
+import sys
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -37,7 +40,14 @@ from footplace.control.variants import OnlineLagPolicy, OnlineRlsPolicy
 from footplace.control.you import YouRegressionPolicy, YouWithVelocityMapPolicy
 from footplace.errors import ConfigError, UnknownNameError
 
-__all__ = ["ENTRY_POINT_GROUP", "POLICIES", "available_policies", "make_policy", "resolve_policy"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "POLICIES",
+    "available_policies",
+    "make_policy",
+    "plugin_fingerprint",
+    "resolve_policy",
+]
 
 ENTRY_POINT_GROUP = "footplace.policies"
 """The entry-point group under which packages register their controllers."""
@@ -72,13 +82,20 @@ def _checked(cls, method: str, origin: str) -> type[Policy]:
 
 def _import_path(method: str) -> type[Policy]:
     module_name, _, attribute = method.partition(":")
-    if not module_name or not attribute:
+    dotted = all(part.isidentifier() for part in module_name.split(".")) and all(
+        part.isidentifier() for part in attribute.split(".")
+    )
+    if not module_name or not attribute or not dotted:
         raise ConfigError("method", method, "an import path must read package.module:ClassName")
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
         raise ConfigError(
-            "method", method, f"cannot import {module_name!r} ({exc}); is its package installed?"
+            "method", method, f"cannot import {module_name!r} ({_one_line(exc)}); is its package installed?"
+        ) from None
+    except (Exception, SystemExit) as exc:  # a plug-in that raises at import (a SyntaxError too)
+        raise ConfigError(
+            "method", method, f"importing {module_name!r} raised {type(exc).__name__}: {_one_line(exc)}"
         ) from None
     obj = module
     for part in attribute.split("."):
@@ -86,7 +103,15 @@ def _import_path(method: str) -> type[Policy]:
             obj = getattr(obj, part)
         except AttributeError:
             raise ConfigError("method", method, f"module {module_name!r} has no {attribute!r}") from None
+        except Exception as exc:  # a module __getattr__ that raises
+            raise ConfigError(
+                "method", method, f"{attribute!r} raised {type(exc).__name__}: {_one_line(exc)}"
+            ) from None
     return _checked(obj, method, f"{attribute!r}")
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def resolve_policy(method: str) -> type[Policy]:
@@ -109,12 +134,45 @@ def resolve_policy(method: str) -> type[Policy]:
     if method in plugins:
         try:
             cls = plugins[method].load()
-        except Exception as exc:  # a broken plug-in names itself, it does not crash the CLI
+        except (Exception, SystemExit) as exc:  # a broken plug-in names itself, it does not crash the CLI
             raise ConfigError(
-                "method", method, f"entry point {plugins[method].value!r} fails to load: {exc}"
+                "method", method, f"entry point {plugins[method].value!r} fails to load: {_one_line(exc)}"
             ) from None
         return _checked(cls, method, f"entry point {plugins[method].value!r}")
     raise UnknownNameError("method", method, sorted([*POLICIES, *plugins]))
+
+
+def plugin_fingerprint(method: str) -> str:
+    """SHA-256 of the code a plug-in ``method`` runs; ``""`` for a built-in controller.
+
+    Hashes the source file of the module defining the controller class and of
+    the module an import path names (if another), and for an entry point also
+    its distribution's name and version: a benchmark part computed by other
+    plug-in code never counts as done (the built-ins are covered by the
+    benchmark's own code fingerprint).
+
+    Raises:
+        UnknownNameError, ConfigError: as :func:`resolve_policy`.
+    """
+    if isinstance(method, str) and method in POLICIES:
+        return ""
+    cls = resolve_policy(method)
+    digest = hashlib.sha256(method.encode())
+    modules = [cls.__module__]
+    if ":" in method:
+        modules.append(method.partition(":")[0])
+    else:
+        entry = _plugin_entry_points().get(method)
+        dist = getattr(entry, "dist", None)
+        if dist is not None:
+            digest.update(f"\0{dist.name} {dist.version}".encode())
+    for name in dict.fromkeys(modules):
+        path = getattr(sys.modules.get(name), "__file__", None)
+        digest.update(f"\0{name}\0".encode())
+        if path and os.path.isfile(path):
+            with open(path, "rb") as file:
+                digest.update(file.read())
+    return digest.hexdigest()
 
 
 def available_policies() -> dict[str, str]:

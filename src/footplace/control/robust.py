@@ -138,6 +138,7 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
     """
 
     name = "online_robust"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = RobustOptions
     corrects_filter_lag = True
 

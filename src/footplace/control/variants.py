@@ -99,6 +99,7 @@ class OnlineRlsPolicy(OnlineEstimationPolicy):
     """
 
     name = "online_rls"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = RlsOptions
     corrects_filter_lag: ClassVar[bool] = False
     """True for a policy that aims at g ẋ_d with the robot's own filter lag g."""
@@ -183,4 +184,5 @@ class OnlineLagPolicy(OnlineRlsPolicy):
     """
 
     name = "online_lag"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     corrects_filter_lag = True

@@ -87,6 +87,7 @@ class YouRegressionPolicy(Policy):
     """
 
     name = "you"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = YouOptions
 
     def setup(self) -> None:
@@ -144,6 +145,7 @@ class YouWithVelocityMapPolicy(YouRegressionPolicy):
     """
 
     name = "you_alpha"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
     Options = YouAlphaOptions
 
     def setup(self) -> None:

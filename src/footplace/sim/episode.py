@@ -7,8 +7,10 @@ At the touchdown that starts step n the loop
 2. gives the policy the record of step n−1 (unless lost, or the walker is
    down) with :meth:`~footplace.control.Policy.observe`;
 3. asks the policy for the placement p^{n+1} (:meth:`~footplace.control.Policy.plan`);
-   a walker whose placement is not finite is frozen (status
-   ``NONFINITE_PLACEMENT``), never propagated;
+   a walker whose placement is not finite (a
+   :class:`~footplace.errors.NonFinitePlacementError`, or a NaN from a policy
+   that overrides ``plan``) is frozen (status ``NONFINITE_PLACEMENT``), at
+   touchdown or at a re-plan, never propagated;
 4. advances the backend through the step, optionally re-planning from
    fresher measurements every ``replan_period`` until ``replan_lead`` before
    touchdown, and lands the foot;
@@ -45,7 +47,7 @@ from footplace._validate import (
     shown,
 )
 from footplace.control import Policy, StepRecord, Touchdown
-from footplace.errors import ConfigError, FootplaceError
+from footplace.errors import ConfigError, FootplaceError, NonFinitePlacementError
 from footplace.models import propagate
 from footplace.sensing.chain import SensorChain, position_rows, velocity_rows
 from footplace.sim.backend import Backend, Status
@@ -375,9 +377,9 @@ def run_episode(
         plan_target = targets[step + 1]
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
             plan_target = plan_target @ turn_step.T
-        placement = policy.plan(Touchdown(mx0, mv0, plan_target, side))
-        clamp_log[step] = policy.clamped & active
-        bad = active & ~np.isfinite(placement).all(axis=-1)
+        placement, frozen, clamped = _plan(policy, Touchdown(mx0, mv0, plan_target, side))
+        clamp_log[step] = clamped & active
+        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
         placement = np.where((active & ~bad)[:, None], placement, 0.0)
         truth = backend.state()
         log["com_rel_stance"][step] = _to_step(truth.com_rel_stance, rot)
@@ -505,11 +507,28 @@ def _advance_replanning(backend, policy, sensor, chunks, world, target, side, me
         active = backend.status == Status.WALKING
         x0 = np.where(active[:, None], x0, 0.0)
         v0 = np.where(active[:, None], v0, 0.0)
-        placement = policy.plan(Touchdown(x0, v0, target, side))
-        fine = active & np.isfinite(placement).all(axis=-1)
-        clamped |= policy.clamped & fine
+        placement, frozen, now_clamped = _plan(policy, Touchdown(x0, v0, target, side))
+        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
+        if bad.any():  # a policy bug mid-step: freeze that walker, as at touchdown
+            backend.status[bad] = Status.NONFINITE_PLACEMENT
+            backend.freeze(bad)
+        fine = active & ~bad
+        clamped |= now_clamped & fine
         world = np.where(fine[:, None], _to_world(placement, rot), world)
     return world
+
+
+def _plan(policy, touchdown):
+    """(placement ``(n, d)``, walkers without a finite one ``(n,)``, walkers clamped ``(n,)``).
+
+    A :class:`~footplace.errors.NonFinitePlacementError` is not an error of
+    the run: its walkers are frozen by the caller, the others walk on.
+    """
+    try:
+        placement = policy.plan(touchdown)
+    except NonFinitePlacementError as exc:
+        return np.asarray(exc.placement), np.asarray(exc.walkers, bool), np.asarray(exc.clamped, bool)
+    return placement, np.zeros(policy.n, bool), policy.clamped
 
 
 class _TraceRecorder:
