@@ -401,3 +401,24 @@ def test_ctrl_c_during_a_dask_run_is_one_line_and_exit_130(tmp_path):
     assert err.strip().splitlines() == [
         f"footplace: interrupted; rerun the same command to resume ({out}/parts)"
     ], err
+
+
+@pytest.mark.parametrize("delay", [0.3, 1.0, 2.0])
+def test_ctrl_c_while_the_local_cluster_starts_is_exit_130(tmp_path, delay):
+    """A Ctrl-C in the seconds a LocalCluster takes to start was swallowed (the run went on, exit 0)."""
+    out = tmp_path / "out"
+    process = _cli(
+        "benchmark", "--scenarios", "case1", "--methods", "lip", "--seeds", "2",
+        "--set", "walker.steps=20", "--workers", "2", "--out", str(out),
+        start_new_session=True,
+    )  # fmt: skip
+    first = process.stderr.readline()  # "benchmark: starting Dask LocalCluster …", printed before it starts
+    assert first.startswith("benchmark: starting Dask LocalCluster"), first
+    time.sleep(delay)
+    os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert err.strip().splitlines() == [
+        f"footplace: interrupted; rerun the same command to resume ({out}/parts)"
+    ], err
+    assert not (out / "run.json").exists()

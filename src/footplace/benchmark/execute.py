@@ -168,21 +168,62 @@ def _quiet(name="distributed", level=logging.CRITICAL):
         logger.setLevel(old)
 
 
-@contextmanager
-def _children_ignore_sigint():
-    """Worker processes started in here ignore Ctrl-C (SIG_IGN is inherited across exec).
+def _workers_ignore_sigint() -> None:
+    """Make the worker processes a LocalCluster starts from now on ignore Ctrl-C; this process does not.
 
     Ctrl-C reaches the whole process group; the client alone handles it and
-    closes the cluster, so the workers print no KeyboardInterrupt tracebacks.
+    closes the cluster, so the workers must print no KeyboardInterrupt
+    traceback. Ignoring SIGINT here while the cluster starts (the workers
+    inherit SIG_IGN across exec) lost a Ctrl-C pressed in those seconds: the
+    run went on and exited 0. Instead the workers are forked from
+    multiprocessing's fork server (``distributed.worker.multiprocessing-method
+    = forkserver``, for as long as the executor runs), started here, once per
+    process, with SIGINT ignored for the instant of its spawn: every worker
+    it forks inherits SIG_IGN, and this process keeps its own handler. Call
+    in the main thread only (signal handlers are set there).
+
+    Returns the configuration context to leave when the cluster is closed.
+    """
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # pragma: no cover - not POSIX
+        return None
+    import multiprocessing.forkserver
+
+    from distributed.utils import get_mp_context
+
+    config = dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    get_mp_context()  # sets the fork server's preload (distributed) before it starts
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
+    return config
+
+
+@contextmanager
+def _sigint_after():
+    """A Ctrl-C inside the block is held, then raised as KeyboardInterrupt when the block ends.
+
+    For the seconds a LocalCluster takes to start: interrupting its
+    construction leaves processes that print tracebacks at exit; after it,
+    the cluster is closed in order. In the main thread only (elsewhere
+    Ctrl-C does not arrive).
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pressed = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+        if pressed:
+            raise KeyboardInterrupt
 
 
 def check_address(address: str) -> str:
@@ -247,6 +288,7 @@ class DaskExecutor:
         self.timeout = float(timeout)
         self.client = None
         self.cluster = None
+        self._config = None
 
     @property
     def description(self) -> str:
@@ -274,7 +316,9 @@ class DaskExecutor:
                         ) from None
             else:
                 try:
-                    with _children_ignore_sigint():
+                    if threading.current_thread() is threading.main_thread():
+                        self._config = _workers_ignore_sigint()
+                    with _sigint_after():  # a half-built cluster cannot be closed cleanly
                         self.cluster = LocalCluster(
                             n_workers=self.workers,
                             threads_per_worker=1,
@@ -283,7 +327,7 @@ class DaskExecutor:
                             dashboard_address=":0",  # no fixed port: other clusters may run
                             silence_logs=logging.CRITICAL,
                         )
-                    self.client = Client(self.cluster, set_as_default=False)
+                        self.client = Client(self.cluster, set_as_default=False)
                 except Exception as exc:
                     raise BenchmarkError(f"cannot start a Dask LocalCluster: {_first_line(exc)}") from None
             try:
@@ -314,6 +358,9 @@ class DaskExecutor:
             if self.cluster is not None:
                 self.cluster.close()
         self.client = self.cluster = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
         return False
 
     def run(self, tasks) -> Iterator[tuple[Task, TaskResult | BaseException]]:
