@@ -354,8 +354,8 @@ def test_absurd_counts_and_addresses_are_one_line_errors(tmp_path, capfd, monkey
     assert started == [] and not out.exists()  # no LocalCluster for --scheduler ''
 
 
-def _cli(*args, **kwargs):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+def _cli(*args, extra_path=None, **kwargs):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*([extra_path] if extra_path else []), *sys.path])}
     return subprocess.Popen(
         [
             sys.executable,
@@ -422,3 +422,58 @@ def test_ctrl_c_while_the_local_cluster_starts_is_exit_130(tmp_path, delay):
         f"footplace: interrupted; rerun the same command to resume ({out}/parts)"
     ], err
     assert not (out / "run.json").exists()
+
+
+# -- a batch that hangs ----------------------------------------------------------------------
+class SleepyPolicy(Policy):
+    """Plans like LIP, but its planning hook sleeps for an hour while ``SLEEP`` is set."""
+
+    name = "sleepy_for_test"
+    SLEEP = True
+
+    def place(self, x0, v0, vd):
+        end = time.monotonic() + 3600
+        while SleepyPolicy.SLEEP and time.monotonic() < end:
+            time.sleep(0.05)
+        return self.lip_placement(x0, v0, vd)
+
+
+def test_a_batch_that_hangs_times_out_fails_the_run_and_is_retried(tmp_path, capfd, monkeypatch):
+    monkeypatch.setitem(POLICIES, SleepyPolicy.name, SleepyPolicy)
+    monkeypatch.setattr(SleepyPolicy, "SLEEP", True)
+    out = tmp_path / "out"
+    args = ["benchmark", "--scenarios", "case1", "--methods", f"lip,{SleepyPolicy.name}", "--seeds", "2"]
+    args += ["--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(out)]
+    start = time.perf_counter()
+    assert main([*args, "--limit", "task_timeout=1.5"]) == 1
+    assert time.perf_counter() - start < 20
+    err = capfd.readouterr().err.strip().splitlines()
+    assert err[0].startswith("footplace: error: 1 of 2 batches failed"), err
+    assert len(err) == 2 and "sleepy_for_test batch" in err[1], err
+    assert "task timeout of 1.5 s" in err[1] and "--limit task_timeout" in err[1]
+    assert [p.name[:4] for p in (out / "parts").iterdir()] == ["lip-"]  # the timed-out batch is not stored
+    assert set(table(out).query("controller == 'sleepy_for_test'")["status"]) == {"error"}
+
+    monkeypatch.setattr(SleepyPolicy, "SLEEP", False)  # fixed: the rerun retries it
+    assert main(args) == 0
+    assert "(1 computed, 1 resumed)" in capfd.readouterr().out
+
+
+def test_a_hanging_batch_on_a_dask_worker_times_out(tmp_path):
+    (tmp_path / "sleepy_plugin.py").write_text(
+        "import time\nfrom footplace.control import Policy\n\n\n"
+        "class Sleepy(Policy):\n    name = 'sleepy'\n\n"
+        "    def place(self, x0, v0, vd):\n        time.sleep(3600)\n"
+    )
+    out = tmp_path / "out"
+    process = _cli(
+        "benchmark", "--scenarios", "case1", "--methods", "sleepy_plugin:Sleepy", "--seeds", "1",
+        "--set", "walker.steps=20", "--workers", "1", "--no-progress", "--limit", "task_timeout=2",
+        "--out", str(out), extra_path=str(tmp_path),
+    )  # fmt: skip
+    _, err = process.communicate(timeout=90)
+    assert process.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert lines[0].startswith("footplace: error: 1 of 1 batches failed"), lines
+    assert "task timeout of 2 s" in lines[1], lines
+    assert not list((out / "parts").iterdir())

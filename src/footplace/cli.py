@@ -532,7 +532,8 @@ def _parser() -> argparse.ArgumentParser:
         "--limit",
         action="append",
         metavar="NAME=VALUE",
-        help="raise a resource limit, e.g. ticks=1e8, seeds, runs, run_bytes, batch_steps, workers",
+        help="raise a resource limit, e.g. ticks=1e8, seeds, runs, run_bytes, batch_steps, workers, "
+        "task_timeout (seconds a batch may run, default 3600)",
     )
     p.set_defaults(run=_benchmark)
     return parser

@@ -64,6 +64,10 @@ class Limits:
         policy_int: largest integer controller option (window lengths such
             as ``policy.online.k_fp``).
         connect_timeout: longest wait for a scheduler [s].
+        task_timeout: longest a batch may run [s]; one that runs longer (a
+            controller that hangs) is a failed batch: reported, not stored,
+            retried by a rerun (≈ 70 ms per MuJoCo walker-step: a batch of
+            1000 MuJoCo seeds × 60 steps needs ``--limit task_timeout=7200``).
     """
 
     seeds: int = 100_000
@@ -74,6 +78,7 @@ class Limits:
     workers: int | None = None
     policy_int: int = 10_000
     connect_timeout: float = 3600.0
+    task_timeout: float = 3600.0
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -82,7 +87,7 @@ class Limits:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 1:
                 raise ConfigError(f"--limit {field.name}", value, "must be a number >= 1")
-            if field.name != "connect_timeout" and not float(value).is_integer():
+            if field.name not in ("connect_timeout", "task_timeout") and not float(value).is_integer():
                 raise ConfigError(f"--limit {field.name}", value, "must be a whole number")
 
 

@@ -29,9 +29,18 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from footplace.benchmark.errors import BenchmarkError, CorruptPartError
-from footplace.benchmark.tasks import COLUMNS, Task, TaskResult, code_fingerprint, normalize, run_task
+from footplace.benchmark.tasks import (
+    COLUMNS,
+    Task,
+    TaskResult,
+    code_fingerprint,
+    error_rows,
+    normalize,
+    run_task,
+    task_code,
+)
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "rows_checksum", "write_part"]
+__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "rows_checksum", "run_within", "write_part"]
 
 _KEY = b"footplace.task"
 _CHECKSUM = b"footplace.sha256"
@@ -140,10 +149,63 @@ def machine_cores() -> int:
         return os.cpu_count() or 1
 
 
+def run_within(task: Task, timeout: float | None = None) -> TaskResult:
+    """:func:`~footplace.benchmark.tasks.run_task` on a thread of its own, for at most ``timeout`` s.
+
+    A batch still running after ``timeout`` seconds (a controller that hangs
+    or sleeps) is a failed result, reported like a batch that raised: never
+    stored, retried by a rerun. Its thread cannot be killed: it is asked to
+    stop (an asynchronous ``TimeoutError``, which ends a Python loop) and
+    left behind as a daemon thread. None: no timeout (the call runs here).
+    """
+    if timeout is None:
+        return run_task(task)
+    box = {}
+
+    def target():
+        try:
+            box["result"] = run_task(task)
+        except BaseException as exc:  # handed to the caller's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, name=f"footplace-task-{task.key[:12]}", daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        _ask_to_stop(thread)
+        message = (
+            f"TimeoutError: the batch ran longer than the task timeout of {timeout:g} s "
+            "(raise it with --limit task_timeout=SECONDS)"
+        )
+        return TaskResult(task.key, task_code(task.method), error_rows(task, message), error=message)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]
+
+
+def _ask_to_stop(thread: threading.Thread) -> None:
+    """Raise TimeoutError in ``thread`` at its next Python instruction (CPython)."""
+    try:
+        import ctypes
+
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(
+            ctypes.c_ulong(thread.ident), ctypes.py_object(TimeoutError)
+        )
+    except (ImportError, AttributeError):  # pragma: no cover - not CPython
+        pass
+
+
 class InProcessExecutor:
-    """Run the tasks one after the other in this process (``--workers 0``)."""
+    """Run the tasks one after the other in this process (``--workers 0``).
+
+    Args:
+        task_timeout: longest a batch may run [s] (:func:`run_within`); None: no limit.
+    """
 
     description = "in-process"
+
+    def __init__(self, task_timeout: float | None = None) -> None:
+        self.task_timeout = task_timeout
 
     def __enter__(self):
         return self
@@ -154,7 +216,7 @@ class InProcessExecutor:
     def run(self, tasks) -> Iterator[tuple[Task, TaskResult | BaseException]]:
         """Yield each task with its result, in order."""
         for task in tasks:
-            yield task, run_task(task)
+            yield task, run_within(task, self.task_timeout)
 
 
 @contextmanager
@@ -276,16 +338,25 @@ class DaskExecutor:
             processes (default :func:`machine_cores`); ignored with ``scheduler``.
         scheduler: address of an existing scheduler (``tcp://host:8786``).
         timeout: seconds to wait for the scheduler and its first worker.
+        task_timeout: longest a batch may run [s] (:func:`run_within`); None: no limit.
 
     Entering the context connects (or starts the cluster) and checks that the
     workers run the same footplace code as this process; every failure there
     is a :class:`BenchmarkError`.
     """
 
-    def __init__(self, *, workers: int | None = None, scheduler: str | None = None, timeout: float = 5.0):
+    def __init__(
+        self,
+        *,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        timeout: float = 5.0,
+        task_timeout: float | None = None,
+    ):
         self.workers = workers if workers is not None else machine_cores()
         self.scheduler = None if scheduler is None else check_address(scheduler)
         self.timeout = float(timeout)
+        self.task_timeout = task_timeout
         self.client = None
         self.cluster = None
         self._config = None
@@ -370,7 +441,9 @@ class DaskExecutor:
         tasks = list(tasks)
         futures = {}
         for task in tasks:
-            future = self.client.submit(run_task, task, key=f"footplace-{task.key}", priority=task.walkers)
+            future = self.client.submit(
+                run_within, task, self.task_timeout, key=f"footplace-{task.key}", priority=task.walkers
+            )
             futures[future] = task
         try:
             for future in as_completed(futures, loop=self.client.loop):

@@ -316,9 +316,14 @@ def run_benchmark(
             resumed = len(frames)
             pending = [t for t in tasks if t.key not in frames]
             if scheduler is not None or (pending and workers != 0):
-                executor = DaskExecutor(workers=workers, scheduler=scheduler, timeout=connect_timeout)
+                executor = DaskExecutor(
+                    workers=workers,
+                    scheduler=scheduler,
+                    timeout=connect_timeout,
+                    task_timeout=limits.task_timeout,
+                )
             else:
-                executor = InProcessExecutor()
+                executor = InProcessExecutor(task_timeout=limits.task_timeout)
             failed = []
             pd = _pandas()
             if isinstance(executor, DaskExecutor) and scheduler is None:  # a LocalCluster takes seconds
