@@ -165,6 +165,28 @@ def test_results_do_not_depend_on_the_batching(tmp_path):
     pd.testing.assert_frame_equal(table(whole), table(split), check_exact=True)
 
 
+@pytest.mark.parametrize(
+    ("scenarios", "methods"),
+    [
+        ("3d/*", "lip,online,you_alpha,alip"),  # mixed batches, a turning walker
+        ("mujoco/planar_push_fwd150,mujoco/3d_nominal_v03", "lip"),
+    ],
+)
+def test_results_are_bit_identical_in_batches_of_one(scenarios, methods):
+    """Issue 17: 3D rows differed by 2.4e-14 (BLAS rotations, pairwise means) with --batch-size 1."""
+    from footplace.benchmark.tasks import plan_tasks, run_task
+
+    points = select_points(scenarios, ["walker.steps=20"])
+    frames = {}
+    for size in (1000, 1):
+        tasks = plan_tasks(points, methods.split(","), range(2), batch_size=size)
+        frame = pd.concat([pd.DataFrame(run_task(t).rows) for t in tasks])
+        frames[size] = frame.sort_values(["scenario", "controller", "seed"]).reset_index(drop=True)
+    assert len(frames[1]) == len(points) * len(methods.split(",")) * 2
+    assert frames[1000]["status"].eq("ok").all()
+    pd.testing.assert_frame_equal(frames[1000], frames[1], check_exact=True)
+
+
 def test_a_killed_sweep_resumes_computing_only_what_is_missing(tmp_path, monkeypatch):
     out = bench(tmp_path / "out", "--workers", "0", "--batch-size", "3")
     parts = sorted((out / "parts").glob("*.parquet"))

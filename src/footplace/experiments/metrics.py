@@ -130,6 +130,16 @@ def check_run_length(steps: int, steady_steps: int = STEADY_STEPS) -> None:
         )
 
 
+def _mean_steps(values):
+    """Mean over the leading (step) axis, summed in the same order for every walker, whatever n.
+
+    ``np.mean(axis=0)`` sums a ``(steps, 1)`` array pairwise but a
+    ``(steps, n)`` one row by row, so a walker's metrics differed in the last
+    bit with its batch size; here each walker's steps are one contiguous row.
+    """
+    return np.ascontiguousarray(np.moveaxis(values, 0, -1)).mean(axis=-1)
+
+
 def _norm(error):
     """Horizontal |error| over the trailing axis: ``(..., d)`` → ``(...)`` (|e| itself for d = 1)."""
     return np.abs(error[..., 0]) if error.shape[-1] == 1 else np.sqrt(np.sum(error**2, axis=-1))
@@ -158,22 +168,22 @@ def evaluate(
     fell = log.fallen
     nan_if_fell = np.where(fell, np.nan, 1.0)
     steps, n, d = err_true.shape
-    sse_axes_true = np.mean(np.abs(err_true[tail]), axis=0) * nan_if_fell[:, None]  # (n, d)
-    sse_axes_meas = np.mean(np.abs(err_meas[tail]), axis=0) * nan_if_fell[:, None]
-    sse_true = np.mean(_norm(err_true[tail]), axis=0) * nan_if_fell
-    sse_meas = np.mean(_norm(err_meas[tail]), axis=0) * nan_if_fell
+    sse_axes_true = _mean_steps(np.abs(err_true[tail])) * nan_if_fell[:, None]  # (n, d)
+    sse_axes_meas = _mean_steps(np.abs(err_meas[tail])) * nan_if_fell[:, None]
+    sse_true = _mean_steps(_norm(err_true[tail])) * nan_if_fell
+    sse_meas = _mean_steps(_norm(err_meas[tail])) * nan_if_fell
     if log.placement_ideal is None:
         placement_error = np.full(n, np.nan)
     else:
         placement_error = (
-            np.mean(_norm(log.placement_realized - log.placement_ideal)[tail], axis=0) * nan_if_fell
+            _mean_steps(_norm(log.placement_realized - log.placement_ideal)[tail]) * nan_if_fell
         )
     norm_true = _norm(err_true)  # (steps, n)
     convergence = (
         settle_time(norm_true, log.time_end, tolerance=tolerance, min_tail=min(MIN_TAIL, steady_steps))
         * nan_if_fell
     )
-    rms = np.sqrt(np.mean(np.sum(err_true**2, axis=-1), axis=0)) * nan_if_fell
+    rms = np.sqrt(_mean_steps(np.sum(err_true**2, axis=-1))) * nan_if_fell
     recovery = _recovery(log, norm_true, events, tolerance) * nan_if_fell
     lateral = np.full(n, np.nan)
     return Metrics(
@@ -213,7 +223,7 @@ def _step_width_error(log, step_width, steady_steps):
     if step_width is None or log.velocity_final.shape[0] < 2:
         return np.full(n, np.nan)
     widths = step_widths(log)[-steady_steps:]
-    return np.mean(np.abs(widths - np.broadcast_to(step_width, (n,))), axis=0)
+    return _mean_steps(np.abs(widths - np.broadcast_to(step_width, (n,))))
 
 
 def _recovery(log, err_true, events, tolerance):

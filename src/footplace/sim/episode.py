@@ -245,14 +245,26 @@ def _rotation(heading):
     return np.array([[c, -s], [s, c]])
 
 
+def _times(values, matrix):
+    """Row vectors ``(..., 2)`` times a ``(2, 2)`` matrix, ``values @ matrix``, written out per element.
+
+    A walker's numbers must not depend on its batch-mates: ``@`` hands an
+    ``(n, 2)`` product to BLAS, whose summation differs with n (3D turning
+    runs differed by 4e-14 between batch sizes); two products and a sum per
+    element do not.
+    """
+    x, y = values[..., 0:1], values[..., 1:2]
+    return np.concatenate([x * matrix[0, 0] + y * matrix[1, 0], x * matrix[0, 1] + y * matrix[1, 1]], axis=-1)
+
+
 def _to_step(values, rotation):
     """World row vectors ``(n, 2)`` in the step frame of ``rotation`` (None: the world frame itself)."""
-    return values if rotation is None else values @ rotation
+    return values if rotation is None else _times(values, rotation)
 
 
 def _to_world(values, rotation):
     """Step-frame row vectors in world axes (the inverse of :func:`_to_step`)."""
-    return values if rotation is None else values @ rotation.T
+    return values if rotation is None else _times(values, rotation.T)
 
 
 def run_episode(
@@ -376,7 +388,7 @@ def run_episode(
         beta_log[step] = policy.beta
         plan_target = targets[step + 1]
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
-            plan_target = plan_target @ turn_step.T
+            plan_target = _times(plan_target, turn_step.T)
         placement, frozen, clamped = _plan(policy, Touchdown(mx0, mv0, plan_target, side))
         clamp_log[step] = clamped & active
         bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
