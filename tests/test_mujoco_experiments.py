@@ -239,6 +239,29 @@ def test_render_bad_target_or_no_gl_exits_2_with_one_line_before_any_work(tmp_pa
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("backend", ["glfw", "osmesa"])
+def test_render_with_glfw_or_osmesa_is_checked_before_the_run(tmp_path, backend):
+    """Issue 17: glfw without a display ran to the end, then raised mujoco.FatalError; osmesa
+    without its library gave the right line, then a GLContext.__del__ traceback."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MUJOCO_GL"] = backend
+    cmd = [sys.executable, "-m", "footplace.cli", "simulate", "--scenario", "mujoco/planar_nominal_v03"]
+    cmd += ["--method", "lip", "--set", "walker.steps=20", "--render", str(tmp_path / "walk.mp4")]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    assert "Traceback" not in out.stderr and "Exception ignored" not in out.stderr, out.stderr
+    if out.returncode == 0:  # this machine renders offscreen with it
+        assert (tmp_path / "walk.mp4").stat().st_size > 1000
+        return
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--render" in lines[0] and "no OpenGL backend" in lines[0], out.stderr
+    assert list(tmp_path.iterdir()) == []
+    if backend == "glfw":
+        assert "DISPLAY" in lines[0] or "glfw" in lines[0].lower()
+
+
 def test_render_needs_a_mujoco_scenario(tmp_path):
     from footplace.cli import main
 

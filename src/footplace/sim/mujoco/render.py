@@ -50,12 +50,35 @@ def _gl_context_class():
 
 
 def _gl_check(value):
+    """Open an offscreen context and make MuJoCo's renderer on it, or a ConfigError (``--render``).
+
+    Whether a context *object* is made is not enough: with ``MUJOCO_GL=glfw``
+    and no display GLFW only warns and gives no window (the run then failed
+    at its end, in ``mjr_makeContext``); with ``osmesa`` missing, the
+    half-made context printed a ``__del__`` traceback later. So the check
+    turns the GL stack's warnings into errors, builds ``MjrContext`` on an
+    empty model, and frees what was made.
+    """
+    import warnings
+
     try:
-        context = _gl_context_class()(8, 8)
-        try:
-            context.make_current()
-        finally:
-            context.free()
+        import mujoco
+
+        cls = _gl_context_class()
+        context = cls.__new__(cls)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # glfw reports "no display" as a warning
+            try:
+                context.__init__(8, 8)
+                context.make_current()
+                if getattr(context, "_context", True) is None:  # glfw: no window was created
+                    raise RuntimeError("no window or context was created")
+                model = mujoco.MjModel.from_xml_string("<mujoco/>")
+                mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100).free()
+            finally:
+                if not hasattr(context, "_context"):
+                    context._context = None  # a half-made context: its __del__ frees nothing
+                context.free()
     except Exception as exc:  # any failure of the GL stack means: no offscreen rendering here
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise ConfigError(
