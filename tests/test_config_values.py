@@ -17,7 +17,6 @@ import warnings
 import numpy as np
 import pytest
 
-from footplace.cli import main
 from footplace.control import LipPolicy
 from footplace.errors import ConfigError
 from footplace.experiments import load_scenario
@@ -38,22 +37,12 @@ def _runtime_warnings_are_errors():
         yield
 
 
-def simulate(capfd, scenario, *assignments, method="lip", extra=()):
-    """``footplace simulate`` in this process → (status, stdout, stderr at the file-descriptor level)."""
+def simulate(cli, scenario, *assignments, method="lip", extra=()):
+    """``footplace simulate`` of 20 steps in this process → (status, stdout, stderr)."""
     argv = ["simulate", "--scenario", scenario, "--method", method, "--set", "walker.steps=20"]
     for assignment in assignments:
         argv += ["--set", assignment]
-    capfd.readouterr()
-    status = main([*argv, *extra])
-    out, err = capfd.readouterr()
-    return status, out, err
-
-
-def assert_one_line(status, err, *needles):
-    assert status == 2, err
-    assert err.count("\n") == 1 and err.startswith("footplace: error: "), err
-    for needle in needles:
-        assert needle in err, (needle, err)
+    return cli(*argv, *extra)
 
 
 # -- tracebacks that are one line now ------------------------------------------------
@@ -78,10 +67,10 @@ def assert_one_line(status, err, *needles):
         ("3d/case2", ["walker.step_width=1e300"], "walker.step_width=1e+300"),
     ],
 )
-def test_a_value_that_raised_is_one_line_naming_the_field(scenario, assignments, field, capfd):
+def test_a_value_that_raised_is_one_line_naming_the_field(scenario, assignments, field, cli, one_error_line):
     start = time.perf_counter()
-    status, out, err = simulate(capfd, scenario, *assignments)
-    assert_one_line(status, err, field)
+    status, out, err = simulate(cli, scenario, *assignments)
+    one_error_line(status, err, field)
     assert "sensor.noise_std" not in err and "Warning" not in err
     assert out == "" and time.perf_counter() - start < 5  # before any work
 
@@ -96,13 +85,14 @@ def test_a_value_that_raised_is_one_line_naming_the_field(scenario, assignments,
         ("walker", 'step_time = "0.4"', "walker.step_time='0.4'"),
     ],
 )
-def test_a_value_shared_by_walker_and_biped_is_named_where_it_was_set(section, line, field, tmp_path, capfd):
+def test_a_value_shared_by_walker_and_biped_is_named_where_it_was_set(
+    section, line, field, tmp_path, cli, one_error_line
+):
     path = tmp_path / "biped.toml"
     walker = '[walker]\nbackend = "mujoco"\nsteps = 20\n'
     path.write_text(walker + (f"{line}\n" if section == "walker" else f"[{section}]\n{line}\n"))
-    capfd.readouterr()
-    status = main(["simulate", "--scenario", str(path), "--method", "lip"])
-    assert_one_line(status, capfd.readouterr().err, field)
+    status, _, err = cli("simulate", "--scenario", str(path), "--method", "lip")
+    one_error_line(status, err, field)
 
 
 # -- MuJoCo inputs that made it reset the simulation: bounded before any work ----------------
@@ -128,10 +118,12 @@ def test_a_value_shared_by_walker_and_biped_is_named_where_it_was_set(section, l
         (SPATIAL, "biped.gravity=9810", "biped.gravity="),
     ],
 )
-def test_an_input_that_made_mujoco_unstable_is_refused_before_any_work(scenario, assignment, field, capfd):
+def test_an_input_that_made_mujoco_unstable_is_refused_before_any_work(
+    scenario, assignment, field, cli, one_error_line
+):
     start = time.perf_counter()
-    status, out, err = simulate(capfd, scenario, assignment)
-    assert_one_line(status, err, field)
+    status, out, err = simulate(cli, scenario, assignment)
+    one_error_line(status, err, field)
     assert "WARNING" not in err and out == ""
     assert time.perf_counter() - start < 5
 
@@ -144,8 +136,8 @@ def test_an_input_that_made_mujoco_unstable_is_refused_before_any_work(scenario,
         ["biped.stance_height_kp=1e7", "biped.stance_height_kd=3.5e5", "biped.gravity=100"],
     ],
 )
-def test_the_edge_of_the_mujoco_ranges_runs_without_a_warning(assignments, capfd):
-    status, out, err = simulate(capfd, PLANAR, *assignments, extra=["--json"])
+def test_the_edge_of_the_mujoco_ranges_runs_without_a_warning(assignments, cli):
+    status, out, err = simulate(cli, PLANAR, *assignments, extra=["--json"])
     assert status == 0 and err == "", err
     result = json.loads(out)
     assert result["falls"] == 1 or np.isfinite(result["sse_true"])
@@ -168,8 +160,8 @@ def test_the_shipped_biped_and_scenarios_lie_inside_the_ranges():
     ],
 )
 @pytest.mark.parametrize("method", ["lip", "online"])
-def test_an_absurd_but_finite_start_falls_without_a_warning(scenario, assignment, method, capfd):
-    status, out, err = simulate(capfd, scenario, assignment, method=method, extra=["--json"])
+def test_an_absurd_but_finite_start_falls_without_a_warning(scenario, assignment, method, cli):
+    status, out, err = simulate(cli, scenario, assignment, method=method, extra=["--json"])
     assert status == 0 and err == "", err
     assert json.loads(out)["falls"] == 1
 
@@ -183,17 +175,15 @@ def test_an_absurd_but_finite_start_falls_without_a_warning(scenario, assignment
         (PLANAR, "push.count=1000000", "push.count="),
     ],
 )
-def test_the_benchmark_refuses_them_in_one_line(scenarios, assignment, field, tmp_path, capfd):
+def test_the_benchmark_refuses_them_in_one_line(scenarios, assignment, field, tmp_path, cli, one_error_line):
     pytest.importorskip("pandas")
     out = tmp_path / "out"
-    capfd.readouterr()
     start = time.perf_counter()
-    status = main(
-        ["benchmark", "--scenarios", scenarios, "--methods", "lip", "--seeds", "1", "--workers", "0"]
-        + ["--set", assignment, "--no-progress", "--out", str(out)]
+    status, _, err = cli(
+        *["benchmark", "--scenarios", scenarios, "--methods", "lip", "--seeds", "1", "--workers", "0"],
+        *["--set", assignment, "--no-progress", "--out", str(out)],
     )
-    err = capfd.readouterr().err
-    assert_one_line(status, err, field)
+    one_error_line(status, err, field)
     assert "TypeError" not in err and not out.exists()
     assert time.perf_counter() - start < 10
 

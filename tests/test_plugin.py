@@ -238,22 +238,6 @@ def write_plugin(folder: Path, module: str, body: str) -> None:
     (folder / f"{module}.py").write_text(PLUGIN_HEADER + body)
 
 
-def run_cli(capfd, *argv):
-    from footplace.cli import main
-
-    capfd.readouterr()
-    status = main(list(argv))
-    out, err = capfd.readouterr()
-    return status, out, err
-
-
-def assert_one_line(status, err, *needles):
-    assert status == 2, err
-    assert err.count("\n") == 1 and err.startswith("footplace: error: "), err
-    for needle in needles:
-        assert needle in err, (needle, err)
-
-
 @pytest.mark.parametrize(
     ("source", "needles"),
     [
@@ -262,18 +246,20 @@ def assert_one_line(status, err, *needles):
         ("import sys\nsys.exit(3)\n", ["raised SystemExit"]),
     ],
 )
-def test_a_plugin_module_that_fails_to_import_is_one_line(source, needles, tmp_path, monkeypatch, capfd):
+def test_a_plugin_module_that_fails_to_import_is_one_line(
+    source, needles, tmp_path, monkeypatch, cli, one_error_line
+):
     monkeypatch.syspath_prepend(str(tmp_path))
     module = f"broken_{abs(hash(source)) % 10**6}"
     (tmp_path / f"{module}.py").write_text(source)
-    status, _, err = run_cli(capfd, "simulate", "--scenario", "case1", "--method", f"{module}:Mine")
-    assert_one_line(status, err, f"method='{module}:Mine'", *needles)
+    status, _, err = cli("simulate", "--scenario", "case1", "--method", f"{module}:Mine")
+    one_error_line(status, err, f"method='{module}:Mine'", *needles)
 
 
 @pytest.mark.parametrize("method", [".x:Y", "a..b:Y", "x:Y.", "x:1Y"])
-def test_an_import_path_that_is_no_module_path_is_one_line(method, capfd):
-    status, _, err = run_cli(capfd, "simulate", "--scenario", "case1", "--method", method)
-    assert_one_line(status, err, f"method={method!r}", "package.module:ClassName")
+def test_an_import_path_that_is_no_module_path_is_one_line(method, cli, one_error_line):
+    status, _, err = cli("simulate", "--scenario", "case1", "--method", method)
+    one_error_line(status, err, f"method={method!r}", "package.module:ClassName")
 
 
 @pytest.mark.parametrize(
@@ -288,15 +274,15 @@ def test_an_import_path_that_is_no_module_path_is_one_line(method, capfd):
     ],
 )
 def test_a_plugin_that_misbehaves_in_simulate_is_one_line_naming_it(
-    kind, needles, tmp_path, monkeypatch, capfd
+    kind, needles, tmp_path, monkeypatch, cli, one_error_line
 ):
     monkeypatch.syspath_prepend(str(tmp_path))
     module = f"misbehaving_{kind}"
     write_plugin(tmp_path, module, MISBEHAVIOURS[kind])
-    status, out, err = run_cli(
-        capfd, "simulate", "--scenario", "case1", "--method", f"{module}:Mine", "--set", "walker.steps=20"
+    status, out, err = cli(
+        "simulate", "--scenario", "case1", "--method", f"{module}:Mine", "--set", "walker.steps=20"
     )
-    assert_one_line(status, err, f"controller 'mine' ({module}.Mine)", *needles)
+    one_error_line(status, err, f"controller 'mine' ({module}.Mine)", *needles)
     assert "Traceback" not in err and out == ""
 
 
@@ -307,22 +293,22 @@ NONFINITE = {
 
 
 @pytest.mark.parametrize("kind", sorted(NONFINITE))
-def test_a_nonfinite_plugin_placement_freezes_the_walker_and_is_reported(kind, tmp_path, monkeypatch, capfd):
+def test_a_nonfinite_plugin_placement_freezes_the_walker_and_is_reported(kind, tmp_path, monkeypatch, cli):
     pytest.importorskip("pandas")
     monkeypatch.syspath_prepend(str(tmp_path))
     module = f"nonfinite_{kind}"
     write_plugin(tmp_path, module, NONFINITE[kind])
     method = f"{module}:Mine"
-    status, out, err = run_cli(
-        capfd, "simulate", "--scenario", "case1", "--method", method, "--set", "walker.steps=20", "--json"
+    status, out, err = cli(
+        "simulate", "--scenario", "case1", "--method", method, "--set", "walker.steps=20", "--json"
     )
     assert status == 0, err
     result = json.loads(out)
     assert result["fall_step"] == 1 and "non-finite placement" in result["fall_reason"]
 
     bench = tmp_path / "bench"
-    status, out, err = run_cli(
-        capfd, "benchmark", "--scenarios", "case1", "--methods", f"lip,{method}", "--seeds", "2",
+    status, out, err = cli(
+        "benchmark", "--scenarios", "case1", "--methods", f"lip,{method}", "--seeds", "2",
         "--set", "walker.steps=20", "--workers", "0", "--no-progress", "--out", str(bench),
     )  # fmt: skip
     assert status == 0, err

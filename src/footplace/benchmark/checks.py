@@ -66,8 +66,8 @@ class Limits:
         connect_timeout: longest wait for a scheduler [s].
         task_timeout: longest a batch may run [s]; one that runs longer (a
             controller that hangs) is a failed batch: reported, not stored,
-            retried by a rerun (≈ 70 ms per MuJoCo walker-step: a batch of
-            1000 MuJoCo seeds × 60 steps needs ``--limit task_timeout=7200``).
+            retried by a rerun (a 3D MuJoCo walker-step costs about 14 ms
+            in a batch of 50: 1000 walkers × 60 steps take about 14 min).
     """
 
     seeds: int = 100_000
