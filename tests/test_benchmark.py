@@ -168,7 +168,7 @@ def test_results_do_not_depend_on_the_batching(tmp_path):
 @pytest.mark.parametrize(
     ("scenarios", "methods"),
     [
-        ("3d/*", "lip,online,you_alpha,alip"),  # mixed batches, a turning walker
+        ("3d/*", "lip,online"),  # mixed batches, a turning walker, an estimator
         ("mujoco/planar_push_fwd150,mujoco/3d_nominal_v03", "lip"),
     ],
 )

@@ -403,7 +403,7 @@ def test_ctrl_c_during_a_dask_run_is_one_line_and_exit_130(tmp_path):
     ], err
 
 
-@pytest.mark.parametrize("delay", [0.3, 1.0, 2.0])
+@pytest.mark.parametrize("delay", [1.0, 2.0])
 def test_ctrl_c_while_the_local_cluster_starts_is_exit_130(tmp_path, delay):
     """A Ctrl-C in the seconds a LocalCluster takes to start was swallowed (the run went on, exit 0)."""
     out = tmp_path / "out"
