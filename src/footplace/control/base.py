@@ -606,7 +606,8 @@ class Policy(ABC):
             with np.errstate(over="ignore", invalid="ignore"):
                 placement = self._placement_array(self._hook("place", self.place, x0, v0, vd), shape)
                 own = np.isfinite(placement)
-                if not own.all():  # the input's fault if even the fixed LIP law is not finite there
+                everywhere = bool(own.all())
+                if not everywhere:  # the input's fault if even the fixed LIP law is not finite there
                     fallback = self.lip_placement(x0, v0, vd)
                     if not np.isfinite(fallback[~own]).all():
                         i = int(np.flatnonzero(~own & ~np.isfinite(fallback))[0])
@@ -616,18 +617,19 @@ class Policy(ABC):
                             "gives a non-finite placement",
                         )
                     if self.lip_fallback:
-                        placement = np.where(own, placement, fallback)
+                        placement, everywhere = np.where(own, placement, fallback), True
         except BaseException:
             self.plan_side = previous_side  # a rejected plan changes nothing
             raise
         placement = placement.reshape(n, d)
-        frozen = ~np.isfinite(placement).all(axis=1)  # (n,): the controller's own fault
-        first = placement[frozen][0].tolist() if frozen.any() else None
-        placement = np.where(frozen[:, None], 0.0, placement)
+        frozen = None if everywhere else ~own.reshape(n, d).all(axis=1)  # (n,): the controller's fault
+        if frozen is not None:
+            first = placement[frozen][0].tolist()
+            placement = np.where(frozen[:, None], 0.0, placement)
         if self._mirrored:
             placement = placement * nxt
         placement, clamped = self._clamp(placement)
-        if frozen.any():
+        if frozen is not None:
             self.plan_side = previous_side
             i = int(np.flatnonzero(frozen)[0])
             raise NonFinitePlacementError(
@@ -646,6 +648,8 @@ class Policy(ABC):
 
         A complex value is refused, never cast (its imaginary part would be lost).
         """
+        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape:
+            return value  # the usual case, checked in one go
         try:
             arr = np.asarray(value)
         except (TypeError, ValueError, OverflowError):
