@@ -29,9 +29,18 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from footplace.benchmark.errors import BenchmarkError, CorruptPartError
-from footplace.benchmark.tasks import COLUMNS, Task, TaskResult, code_fingerprint, normalize, run_task
+from footplace.benchmark.tasks import (
+    COLUMNS,
+    Task,
+    TaskResult,
+    code_fingerprint,
+    error_rows,
+    normalize,
+    run_task,
+    task_code,
+)
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "rows_checksum", "write_part"]
+__all__ = ["DaskExecutor", "InProcessExecutor", "read_part", "rows_checksum", "run_within", "write_part"]
 
 _KEY = b"footplace.task"
 _CHECKSUM = b"footplace.sha256"
@@ -140,10 +149,63 @@ def machine_cores() -> int:
         return os.cpu_count() or 1
 
 
+def run_within(task: Task, timeout: float | None = None) -> TaskResult:
+    """:func:`~footplace.benchmark.tasks.run_task` on a thread of its own, for at most ``timeout`` s.
+
+    A batch still running after ``timeout`` seconds (a controller that hangs
+    or sleeps) is a failed result, reported like a batch that raised: never
+    stored, retried by a rerun. Its thread cannot be killed: it is asked to
+    stop (an asynchronous ``TimeoutError``, which ends a Python loop) and
+    left behind as a daemon thread. None: no timeout (the call runs here).
+    """
+    if timeout is None:
+        return run_task(task)
+    box = {}
+
+    def target():
+        try:
+            box["result"] = run_task(task)
+        except BaseException as exc:  # handed to the caller's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, name=f"footplace-task-{task.key[:12]}", daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        _ask_to_stop(thread)
+        message = (
+            f"TimeoutError: the batch ran longer than the task timeout of {timeout:g} s "
+            "(raise it with --limit task_timeout=SECONDS)"
+        )
+        return TaskResult(task.key, task_code(task.method), error_rows(task, message), error=message)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]
+
+
+def _ask_to_stop(thread: threading.Thread) -> None:
+    """Raise TimeoutError in ``thread`` at its next Python instruction (CPython)."""
+    try:
+        import ctypes
+
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(
+            ctypes.c_ulong(thread.ident), ctypes.py_object(TimeoutError)
+        )
+    except (ImportError, AttributeError):  # pragma: no cover - not CPython
+        pass
+
+
 class InProcessExecutor:
-    """Run the tasks one after the other in this process (``--workers 0``)."""
+    """Run the tasks one after the other in this process (``--workers 0``).
+
+    Args:
+        task_timeout: longest a batch may run [s] (:func:`run_within`); None: no limit.
+    """
 
     description = "in-process"
+
+    def __init__(self, task_timeout: float | None = None) -> None:
+        self.task_timeout = task_timeout
 
     def __enter__(self):
         return self
@@ -154,7 +216,7 @@ class InProcessExecutor:
     def run(self, tasks) -> Iterator[tuple[Task, TaskResult | BaseException]]:
         """Yield each task with its result, in order."""
         for task in tasks:
-            yield task, run_task(task)
+            yield task, run_within(task, self.task_timeout)
 
 
 @contextmanager
@@ -168,21 +230,62 @@ def _quiet(name="distributed", level=logging.CRITICAL):
         logger.setLevel(old)
 
 
-@contextmanager
-def _children_ignore_sigint():
-    """Worker processes started in here ignore Ctrl-C (SIG_IGN is inherited across exec).
+def _workers_ignore_sigint() -> None:
+    """Make the worker processes a LocalCluster starts from now on ignore Ctrl-C; this process does not.
 
     Ctrl-C reaches the whole process group; the client alone handles it and
-    closes the cluster, so the workers print no KeyboardInterrupt tracebacks.
+    closes the cluster, so the workers must print no KeyboardInterrupt
+    traceback. Ignoring SIGINT here while the cluster starts (the workers
+    inherit SIG_IGN across exec) lost a Ctrl-C pressed in those seconds: the
+    run went on and exited 0. Instead the workers are forked from
+    multiprocessing's fork server (``distributed.worker.multiprocessing-method
+    = forkserver``, for as long as the executor runs), started here, once per
+    process, with SIGINT ignored for the instant of its spawn: every worker
+    it forks inherits SIG_IGN, and this process keeps its own handler. Call
+    in the main thread only (signal handlers are set there).
+
+    Returns the configuration context to leave when the cluster is closed.
+    """
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # pragma: no cover - not POSIX
+        return None
+    import multiprocessing.forkserver
+
+    from distributed.utils import get_mp_context
+
+    config = dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    get_mp_context()  # sets the fork server's preload (distributed) before it starts
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
+    return config
+
+
+@contextmanager
+def _sigint_after():
+    """A Ctrl-C inside the block is held, then raised as KeyboardInterrupt when the block ends.
+
+    For the seconds a LocalCluster takes to start: interrupting its
+    construction leaves processes that print tracebacks at exit; after it,
+    the cluster is closed in order. In the main thread only (elsewhere
+    Ctrl-C does not arrive).
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pressed = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+        if pressed:
+            raise KeyboardInterrupt
 
 
 def check_address(address: str) -> str:
@@ -235,18 +338,28 @@ class DaskExecutor:
             processes (default :func:`machine_cores`); ignored with ``scheduler``.
         scheduler: address of an existing scheduler (``tcp://host:8786``).
         timeout: seconds to wait for the scheduler and its first worker.
+        task_timeout: longest a batch may run [s] (:func:`run_within`); None: no limit.
 
     Entering the context connects (or starts the cluster) and checks that the
     workers run the same footplace code as this process; every failure there
     is a :class:`BenchmarkError`.
     """
 
-    def __init__(self, *, workers: int | None = None, scheduler: str | None = None, timeout: float = 5.0):
+    def __init__(
+        self,
+        *,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        timeout: float = 5.0,
+        task_timeout: float | None = None,
+    ):
         self.workers = workers if workers is not None else machine_cores()
         self.scheduler = None if scheduler is None else check_address(scheduler)
         self.timeout = float(timeout)
+        self.task_timeout = task_timeout
         self.client = None
         self.cluster = None
+        self._config = None
 
     @property
     def description(self) -> str:
@@ -274,7 +387,9 @@ class DaskExecutor:
                         ) from None
             else:
                 try:
-                    with _children_ignore_sigint():
+                    if threading.current_thread() is threading.main_thread():
+                        self._config = _workers_ignore_sigint()
+                    with _sigint_after():  # a half-built cluster cannot be closed cleanly
                         self.cluster = LocalCluster(
                             n_workers=self.workers,
                             threads_per_worker=1,
@@ -283,7 +398,7 @@ class DaskExecutor:
                             dashboard_address=":0",  # no fixed port: other clusters may run
                             silence_logs=logging.CRITICAL,
                         )
-                    self.client = Client(self.cluster, set_as_default=False)
+                        self.client = Client(self.cluster, set_as_default=False)
                 except Exception as exc:
                     raise BenchmarkError(f"cannot start a Dask LocalCluster: {_first_line(exc)}") from None
             try:
@@ -314,6 +429,9 @@ class DaskExecutor:
             if self.cluster is not None:
                 self.cluster.close()
         self.client = self.cluster = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
         return False
 
     def run(self, tasks) -> Iterator[tuple[Task, TaskResult | BaseException]]:
@@ -323,7 +441,9 @@ class DaskExecutor:
         tasks = list(tasks)
         futures = {}
         for task in tasks:
-            future = self.client.submit(run_task, task, key=f"footplace-{task.key}", priority=task.walkers)
+            future = self.client.submit(
+                run_within, task, self.task_timeout, key=f"footplace-{task.key}", priority=task.walkers
+            )
             futures[future] = task
         try:
             for future in as_completed(futures, loop=self.client.loop):

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import footplace
+from footplace._outputs import check_output_path
 from footplace.benchmark.checks import Limits, check_points, parse_limits
 from footplace.benchmark.errors import BenchmarkError, CorruptPartError
 from footplace.benchmark.execute import (
@@ -56,7 +57,15 @@ from footplace.benchmark.outdir import OutLock, publish
 from footplace.benchmark.points import select_points
 from footplace.benchmark.progress import Progress, starting
 from footplace.benchmark.report import leaderboard, summarize, tidy_table
-from footplace.benchmark.tasks import DEFAULT_BATCH_SIZE, code_fingerprint, error_rows, normalize, plan_tasks
+from footplace.benchmark.tasks import (
+    DEFAULT_BATCH_SIZE,
+    code_fingerprint,
+    error_rows,
+    normalize,
+    plan_tasks,
+    task_code,
+)
+from footplace.control.registry import plugin_fingerprint
 from footplace.errors import ConfigError
 from footplace.plots.style import DPI, FORMATS
 
@@ -279,7 +288,7 @@ def run_benchmark(
             f"limit of {limits.runs} (raise it with --limit runs=N)",
         )
     check_points(points, methods, limits)
-    out = Path(out)
+    out = check_output_path("--out", out)  # a name too long, a symbolic-link loop
     if out.exists() and not out.is_dir():
         raise BenchmarkError(f"output {str(out)!r} exists and is not a directory")
     parts_dir = out / "parts"
@@ -307,9 +316,14 @@ def run_benchmark(
             resumed = len(frames)
             pending = [t for t in tasks if t.key not in frames]
             if scheduler is not None or (pending and workers != 0):
-                executor = DaskExecutor(workers=workers, scheduler=scheduler, timeout=connect_timeout)
+                executor = DaskExecutor(
+                    workers=workers,
+                    scheduler=scheduler,
+                    timeout=connect_timeout,
+                    task_timeout=limits.task_timeout,
+                )
             else:
-                executor = InProcessExecutor()
+                executor = InProcessExecutor(task_timeout=limits.task_timeout)
             failed = []
             pd = _pandas()
             if isinstance(executor, DaskExecutor) and scheduler is None:  # a LocalCluster takes seconds
@@ -335,8 +349,8 @@ def run_benchmark(
                     for task, result in executor.run(pending):
                         if isinstance(result, BaseException):
                             reason = f"lost by the executor: {type(result).__name__}: {result}"
-                        elif result.fingerprint != code_fingerprint():
-                            reason = "lost: the worker ran other footplace code"
+                        elif result.fingerprint != task_code(task.method):
+                            reason = "lost: the worker ran other footplace or plug-in code"
                         else:
                             reason = result.error
                         if reason:
@@ -366,6 +380,7 @@ def run_benchmark(
             manifest = {
                 "footplace": footplace.__version__,
                 "code_fingerprint": code_fingerprint(),
+                "plugin_fingerprints": {m: plugin_fingerprint(m) for m in methods if plugin_fingerprint(m)},
                 "scenarios": names,
                 "controllers": methods,
                 "seeds": seeds,

@@ -7,8 +7,10 @@ At the touchdown that starts step n the loop
 2. gives the policy the record of step n−1 (unless lost, or the walker is
    down) with :meth:`~footplace.control.Policy.observe`;
 3. asks the policy for the placement p^{n+1} (:meth:`~footplace.control.Policy.plan`);
-   a walker whose placement is not finite is frozen (status
-   ``NONFINITE_PLACEMENT``), never propagated;
+   a walker whose placement is not finite (a
+   :class:`~footplace.errors.NonFinitePlacementError`, or a NaN from a policy
+   that overrides ``plan``) is frozen (status ``NONFINITE_PLACEMENT``), at
+   touchdown or at a re-plan, never propagated;
 4. advances the backend through the step, optionally re-planning from
    fresher measurements every ``replan_period`` until ``replan_lead`` before
    touchdown, and lands the foot;
@@ -42,9 +44,10 @@ from footplace._validate import (
     finite_number,
     non_negative_number,
     positive_int,
+    shown,
 )
 from footplace.control import Policy, StepRecord, Touchdown
-from footplace.errors import ConfigError, FootplaceError
+from footplace.errors import ConfigError, FootplaceError, NonFinitePlacementError
 from footplace.models import propagate
 from footplace.sensing.chain import SensorChain, position_rows, velocity_rows
 from footplace.sim.backend import Backend, Status
@@ -246,14 +249,26 @@ def _rotation(heading):
     return np.array([[c, -s], [s, c]])
 
 
+def _times(values, matrix):
+    """Row vectors ``(..., 2)`` times a ``(2, 2)`` matrix, ``values @ matrix``, written out per element.
+
+    A walker's numbers must not depend on its batch-mates: ``@`` hands an
+    ``(n, 2)`` product to BLAS, whose summation differs with n (3D turning
+    runs differed by 4e-14 between batch sizes); two products and a sum per
+    element do not.
+    """
+    x, y = values[..., 0:1], values[..., 1:2]
+    return np.concatenate([x * matrix[0, 0] + y * matrix[1, 0], x * matrix[0, 1] + y * matrix[1, 1]], axis=-1)
+
+
 def _to_step(values, rotation):
     """World row vectors ``(n, 2)`` in the step frame of ``rotation`` (None: the world frame itself)."""
-    return values if rotation is None else values @ rotation
+    return values if rotation is None else _times(values, rotation)
 
 
 def _to_world(values, rotation):
     """Step-frame row vectors in world axes (the inverse of :func:`_to_step`)."""
-    return values if rotation is None else values @ rotation.T
+    return values if rotation is None else _times(values, rotation.T)
 
 
 def run_episode(
@@ -299,6 +314,15 @@ def run_episode(
         ConfigError: a setting does not fit the backend or the policy, or the
             run would exceed ``limits``.
     """
+    for name, value, kind in (
+        ("backend", backend, Backend),
+        ("policy", policy, Policy),
+        ("sensor", sensor, SensorChain),
+    ):
+        if not isinstance(value, kind):
+            raise ConfigError(name, type(value).__name__, f"must be a {kind.__name__}")
+    if limits is not None and not isinstance(limits, ResourceLimits):
+        raise ConfigError("limits", shown(limits), "must be a ResourceLimits (or None)")
     steps = positive_int("walker.steps", steps)
     n, d = backend.n, backend.axes
     check_run_size(
@@ -368,10 +392,10 @@ def run_episode(
         beta_log[step] = policy.beta
         plan_target = targets[step + 1]
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
-            plan_target = plan_target @ turn_step.T
-        placement = policy.plan(Touchdown(mx0, mv0, plan_target, side))
-        clamp_log[step] = policy.clamped & active
-        bad = active & ~np.isfinite(placement).all(axis=-1)
+            plan_target = _times(plan_target, turn_step.T)
+        placement, frozen, clamped = _plan(policy, Touchdown(mx0, mv0, plan_target, side))
+        clamp_log[step] = clamped & active
+        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
         placement = np.where((active & ~bad)[:, None], placement, 0.0)
         truth = backend.state()
         log["com_rel_stance"][step] = _to_step(truth.com_rel_stance, rot)
@@ -499,11 +523,28 @@ def _advance_replanning(backend, policy, sensor, chunks, world, target, side, me
         active = backend.status == Status.WALKING
         x0 = np.where(active[:, None], x0, 0.0)
         v0 = np.where(active[:, None], v0, 0.0)
-        placement = policy.plan(Touchdown(x0, v0, target, side))
-        fine = active & np.isfinite(placement).all(axis=-1)
-        clamped |= policy.clamped & fine
+        placement, frozen, now_clamped = _plan(policy, Touchdown(x0, v0, target, side))
+        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
+        if bad.any():  # a policy bug mid-step: freeze that walker, as at touchdown
+            backend.status[bad] = Status.NONFINITE_PLACEMENT
+            backend.freeze(bad)
+        fine = active & ~bad
+        clamped |= now_clamped & fine
         world = np.where(fine[:, None], _to_world(placement, rot), world)
     return world
+
+
+def _plan(policy, touchdown):
+    """(placement ``(n, d)``, walkers without a finite one ``(n,)``, walkers clamped ``(n,)``).
+
+    A :class:`~footplace.errors.NonFinitePlacementError` is not an error of
+    the run: its walkers are frozen by the caller, the others walk on.
+    """
+    try:
+        placement = policy.plan(touchdown)
+    except NonFinitePlacementError as exc:
+        return np.asarray(exc.placement), np.asarray(exc.walkers, bool), np.asarray(exc.clamped, bool)
+    return placement, np.zeros(policy.n, bool), policy.clamped
 
 
 class _TraceRecorder:
