@@ -87,6 +87,9 @@ class Backend(Protocol):
             the support exchange [m/s] (set by :meth:`touchdown`).
         key: what walkers must share to run in one backend (grouping key of
             a batch: backend name, dt, step time, model file, ...).
+        starts_standing: optional (default False): step 0 begins from a
+            start that is not a state of the gait (a humanoid walking out of
+            double support); the episode loop keeps its record from the policy.
     """
 
     n: int

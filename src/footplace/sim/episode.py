@@ -5,7 +5,9 @@ At the touchdown that starts step n the loop
 1. reads the robot's measurement (``sensor.output``) and the stance foot,
    expressed in the step's frame (heading ψ_n, if the walker turns);
 2. gives the policy the record of step n−1 (unless lost, or the walker is
-   down) with :meth:`~footplace.control.Policy.observe`;
+   down, or it is the first step of a backend that ``starts_standing``: a
+   start from double support is not a step of the gait) with
+   :meth:`~footplace.control.Policy.observe`;
 3. asks the policy for the placement p^{n+1} (:meth:`~footplace.control.Policy.plan`);
    a walker whose placement is not finite is frozen (status
    ``NONFINITE_PLACEMENT``), never propagated;
@@ -326,6 +328,7 @@ def run_episode(
     recorder = _TraceRecorder(backend, sensor, steps) if trace else None
 
     backend.reset(sensor)
+    standing = bool(getattr(backend, "starts_standing", False))  # step 0 is a start, not a gait step
     if hasattr(sensor, "touchdown"):
         sensor.touchdown(backend.stance_foot())  # the robot's estimator learns its stance foot
     pos_rows, vel_rows = position_rows(d), velocity_rows(d)
@@ -355,7 +358,7 @@ def run_episode(
             mx0[~active] = 0.0
             mv0[~active] = 0.0
         if prev is not None:  # the record of step − 1, completed just now
-            valid = active & ~lost[step - 1]
+            valid = active & ~lost[step - 1] & (step > 1 or not standing)
             final = mv0 if not turn else measured(stance, prev_rot)[1]
             if turn and not active.all():
                 final[~active] = 0.0

@@ -237,6 +237,8 @@ class MujocoBackend:
             raise ConfigError("robot", type(robot).__name__, "must be a footplace.sim.mujoco.robots.Robot")
         robot.check_gait(self.gait)
         self.robot = robot
+        self.starts_standing = robot.starts_standing
+        """The first step begins from the robot's double-support start (its record is not a gait step)."""
         self.axes = robot.axes
         self.dt = float(robot.dt)
         self.step_time = float(self.gait.step_time)

@@ -84,6 +84,10 @@ class Robot(ABC):
         base_body: the body whose tilt makes a fall, that pushes act on and the
             camera follows.
         sensor: ``{name: slice}`` into ``sensordata``.
+        starts_standing: the robot's start is a double-support stance that
+            step 0 walks out of (a humanoid), not a state of the gait (the
+            biped is put on the gait's orbit); the episode loop then keeps
+            step 0's record from the policy.
     """
 
     name: str
@@ -95,6 +99,7 @@ class Robot(ABC):
     foot_height: float
     base_body: int
     sensor: dict[str, slice]
+    starts_standing: bool = False
 
     @property
     @abstractmethod

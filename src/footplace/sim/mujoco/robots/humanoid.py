@@ -319,6 +319,7 @@ class HumanoidRobot(Robot):
         self.mass = float(np.sum(model.body_mass))
         self.foot_height = 0.0
         self.base_body = self.layout.base
+        self.starts_standing = True  # step 0 lifts the right foot out of double support
         self.sensor = {}
         for i in range(model.nsensor):
             s = model.sensor(i)
