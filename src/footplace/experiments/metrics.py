@@ -162,7 +162,9 @@ def _mean_steps(values):
 
 def _norm(error):
     """Horizontal |error| over the trailing axis: ``(..., d)`` → ``(...)`` (|e| itself for d = 1)."""
-    return np.abs(error[..., 0]) if error.shape[-1] == 1 else np.sqrt(np.sum(error**2, axis=-1))
+    if error.shape[-1] == 1:
+        return np.abs(error[..., 0])
+    return np.hypot(error[..., 0], error[..., 1])  # d = 2, without overflowing for absurd values
 
 
 @np.errstate(over="ignore")  # a walker's error overflows only once it is far beyond its reach (fallen)
