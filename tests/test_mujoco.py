@@ -440,7 +440,11 @@ def test_the_foothold_is_re_aimed_every_update_or_fixed_where_it_was_planned(foo
         np.testing.assert_array_equal(backend.placement_recorded, report.commanded)
 
 
-def test_a_simulation_mujoco_resets_is_marked_unstable_and_frozen():
+def test_a_simulation_mujoco_resets_is_marked_unstable_and_frozen(tmp_path, monkeypatch, capfd):
+    from footplace.sim.mujoco._lazy import WARNINGS
+
+    monkeypatch.chdir(tmp_path)
+    WARNINGS.clear()
     backend = make("planar", n=2)
     sensor = SensorChain([], backend.dt)
     backend.reset(sensor)
@@ -448,3 +452,8 @@ def test_a_simulation_mujoco_resets_is_marked_unstable_and_frozen():
     backend.advance(5, np.zeros((2, 1)), sensor)
     assert backend.status.tolist() == [Status.WALKING, Status.UNSTABLE]
     assert backend._frozen.tolist() == [False, True]
+    # MuJoCo's warning is collected: no MUJOCO_LOG.TXT, nothing printed
+    assert any("unstable" in w for w in WARNINGS)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    out, err = capfd.readouterr()
+    assert "WARNING" not in out + err

@@ -92,7 +92,7 @@ from footplace._validate import finite, non_negative, positive_int, whole_ratio
 from footplace.errors import ConfigError
 from footplace.models import time_constant
 from footplace.sim.backend import Status, TrueState
-from footplace.sim.mujoco._lazy import require_mujoco
+from footplace.sim.mujoco._lazy import quiet_warnings, require_mujoco
 from footplace.sim.mujoco.gait import min_jerk, predicted_com, swing_height
 from footplace.sim.mujoco.robots.base import BatchViews, Robot
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec
@@ -443,7 +443,8 @@ class MujocoBackend:
         self._xfrc[:] = 0.0
         self._frozen[:] = False
         self._stance = np.zeros(self.n, np.intp)  # left
-        self.robot.reset(self.initial_com_rel_stance, self.initial_velocity)
+        with quiet_warnings():
+            self.robot.reset(self.initial_com_rel_stance, self.initial_velocity)
         self._ctrl[:] = 0.0
         self._xfrc[:] = 0.0
         self._time[:] = 0.0
@@ -550,11 +551,12 @@ class MujocoBackend:
         self.robot.begin_step(self._stance)
 
     def _run(self, ticks, placement, sensor, on_tick=None):
-        """Run ``ticks`` ticks in chunks of at most one control period."""
-        while ticks > 0:
-            chunk = min(ticks, self._control_ticks)
-            self._chunk(chunk, placement, sensor, on_tick)
-            ticks -= chunk
+        """Run ``ticks`` ticks in chunks of at most one control period (MuJoCo's warnings collected)."""
+        with quiet_warnings():
+            while ticks > 0:
+                chunk = min(ticks, self._control_ticks)
+                self._chunk(chunk, placement, sensor, on_tick)
+                ticks -= chunk
 
     def _chunk(self, ticks, placement, sensor, on_tick=None):
         """One controller update, then ``ticks`` physics ticks with extrapolated servo targets."""
