@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from footplace import _plugins
 from footplace.benchmark.progress import Progress, starting
 from footplace.control import LipPolicy, OnlineEstimationPolicy, registry
 from footplace.control.registry import available_policies, make_policy, resolve_policy
@@ -55,7 +56,7 @@ def test_a_bad_import_path_is_a_config_error_naming_it(method, message):
 
 def _fake_entry_points(monkeypatch, *points):
     eps = [EntryPoint(name, value, registry.ENTRY_POINT_GROUP) for name, value in points]
-    monkeypatch.setattr(registry, "entry_points", lambda group: [e for e in eps if e.group == group])
+    monkeypatch.setattr(_plugins, "entry_points", lambda group: [e for e in eps if e.group == group])
 
 
 def test_entry_points_resolve_by_name_and_never_shadow_a_builtin(monkeypatch):
@@ -350,3 +351,38 @@ def test_editing_a_plugin_recomputes_its_parts(tmp_path):
     assert edited != first
     manifest = json.loads((out / "run.json").read_text())
     assert set(manifest["plugin_fingerprints"]) == {"editable_plugin:Mine"}
+
+
+def test_the_documented_command_runs_as_written_from_the_plugin_folder():
+    """The README's ``cd examples/plugin && footplace simulate --scenario case4 --method
+    footplace_offset_lip:OffsetLipPolicy``: the console script, no PYTHONPATH, the module found in
+    the current folder as ``python -m`` would."""
+    script = Path(sys.executable).with_name("footplace")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run(
+        [
+            str(script),
+            "simulate",
+            "--scenario",
+            "case4",
+            "--method",
+            "footplace_offset_lip:OffsetLipPolicy",
+            "--json",
+        ],
+        cwd=ROOT / "examples" / "plugin",
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["method"] == "footplace_offset_lip:OffsetLipPolicy"
+    elsewhere = subprocess.run(  # and only there: from another folder it is not found
+        [str(script), "simulate", "--scenario", "case4", "--method", "footplace_offset_lip:OffsetLipPolicy"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert elsewhere.returncode == 2 and "cannot import 'footplace_offset_lip'" in elsewhere.stderr

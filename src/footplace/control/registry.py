@@ -10,7 +10,8 @@ A method name is resolved (:func:`resolve_policy`) as
        [project.entry-points."footplace.policies"]
        damped_lip = "mypkg.module:DampedLipPolicy"
 
-3. an import path ``package.module:ClassName`` (``--method mypkg.module:MyPolicy``).
+3. an import path ``package.module:ClassName`` (``--method mypkg.module:MyPolicy``),
+   the module found on ``sys.path`` or in the current folder.
 
 The benchmark sends the method *string* to its Dask workers, which resolve it
 the same way: a plug-in works there when its package is importable by the
@@ -19,14 +20,10 @@ workers (installed, or on their ``PYTHONPATH``).
 
 from __future__ import annotations
 
-import hashlib
-import importlib
 import inspect
-import os
-import sys
-from importlib.metadata import entry_points
 from typing import Any
 
+from footplace._plugins import entry_point_table, fingerprint, import_path, load_entry_point
 from footplace.control.alip import AlipPolicy
 from footplace.control.base import Policy
 from footplace.control.capture_point import CapturePointPolicy
@@ -83,51 +80,24 @@ reaches the policy interface."""
 
 def _plugin_entry_points() -> dict:
     """Entry points of :data:`ENTRY_POINT_GROUP` by name (a built-in name is not overridden)."""
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in POLICIES}
+    return entry_point_table(ENTRY_POINT_GROUP, POLICIES)
 
 
-def _checked(cls, method: str, origin: str) -> type[Policy]:
-    if not (inspect.isclass(cls) and issubclass(cls, Policy)) or inspect.isabstract(cls):
-        raise ConfigError("method", method, f"{origin} is not a concrete footplace.control.Policy subclass")
-    return cls
+def _checked_for(method: str):
+    def check(cls, origin: str) -> type[Policy]:
+        if not (inspect.isclass(cls) and issubclass(cls, Policy)) or inspect.isabstract(cls):
+            reason = f"{origin} is not a concrete footplace.control.Policy subclass"
+            raise ConfigError("method", method, reason)
+        return cls
 
-
-def _import_path(method: str) -> type[Policy]:
-    module_name, _, attribute = method.partition(":")
-    dotted = all(part.isidentifier() for part in module_name.split(".")) and all(
-        part.isidentifier() for part in attribute.split(".")
-    )
-    if not module_name or not attribute or not dotted:
-        raise ConfigError("method", method, "an import path must read package.module:ClassName")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ConfigError(
-            "method", method, f"cannot import {module_name!r} ({_one_line(exc)}); is its package installed?"
-        ) from None
-    except (Exception, SystemExit) as exc:  # a plug-in that raises at import (a SyntaxError too)
-        raise ConfigError(
-            "method", method, f"importing {module_name!r} raised {type(exc).__name__}: {_one_line(exc)}"
-        ) from None
-    obj = module
-    for part in attribute.split("."):
-        try:
-            obj = getattr(obj, part)
-        except AttributeError:
-            raise ConfigError("method", method, f"module {module_name!r} has no {attribute!r}") from None
-        except Exception as exc:  # a module __getattr__ that raises
-            raise ConfigError(
-                "method", method, f"{attribute!r} raised {type(exc).__name__}: {_one_line(exc)}"
-            ) from None
-    return _checked(obj, method, f"{attribute!r}")
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+    return check
 
 
 def resolve_policy(method: str) -> type[Policy]:
     """The policy class of ``method``: a built-in name, an entry-point name or ``module:Class``.
+
+    An import path's module is found on ``sys.path`` or in the current folder
+    (:mod:`footplace._plugins`).
 
     Raises:
         UnknownNameError: a plain name that is neither built in nor registered
@@ -141,16 +111,10 @@ def resolve_policy(method: str) -> type[Policy]:
     if not isinstance(method, str):
         raise UnknownNameError("method", method, sorted(POLICIES))
     if ":" in method:
-        return _import_path(method)
+        return import_path(method, "method", _checked_for(method))
     plugins = _plugin_entry_points()
     if method in plugins:
-        try:
-            cls = plugins[method].load()
-        except (Exception, SystemExit) as exc:  # a broken plug-in names itself, it does not crash the CLI
-            raise ConfigError(
-                "method", method, f"entry point {plugins[method].value!r} fails to load: {_one_line(exc)}"
-            ) from None
-        return _checked(cls, method, f"entry point {plugins[method].value!r}")
+        return load_entry_point(plugins[method], "method", method, _checked_for(method))
     raise UnknownNameError("method", method, sorted([*POLICIES, *plugins]))
 
 
@@ -169,22 +133,8 @@ def plugin_fingerprint(method: str) -> str:
     if isinstance(method, str) and method in POLICIES:
         return ""
     cls = resolve_policy(method)
-    digest = hashlib.sha256(method.encode())
-    modules = [cls.__module__]
-    if ":" in method:
-        modules.append(method.partition(":")[0])
-    else:
-        entry = _plugin_entry_points().get(method)
-        dist = getattr(entry, "dist", None)
-        if dist is not None:
-            digest.update(f"\0{dist.name} {dist.version}".encode())
-    for name in dict.fromkeys(modules):
-        path = getattr(sys.modules.get(name), "__file__", None)
-        digest.update(f"\0{name}\0".encode())
-        if path and os.path.isfile(path):
-            with open(path, "rb") as file:
-                digest.update(file.read())
-    return digest.hexdigest()
+    entry = None if ":" in method else _plugin_entry_points().get(method)
+    return fingerprint(method, cls, entry)
 
 
 def available_policies() -> dict[str, str]:
