@@ -300,7 +300,6 @@ def _print_result(result: dict, scenario, log) -> None:
         print(f"{key:>18}: {value}")
 
 
-
 def _recoveries_line(events: list[dict]) -> str:
     """One line for ``simulate``: each push or command change, its outcome and time [s]."""
     words = {"recovered": "recovered in", "interrupted": "interrupted after", "failed": "not recovered in"}
@@ -309,6 +308,7 @@ def _recoveries_line(events: list[dict]) -> str:
         outcome = words.get(e["outcome"], e["outcome"] + " after")
         parts.append(f"{e['kind']} at {e['time']:.3g} s: {outcome} {e['duration']:.3g} s")
     return "; ".join(parts)
+
 
 def _calibrate(args) -> int:
     from footplace.experiments import calibrate_lowpass
@@ -333,13 +333,34 @@ def _noise_study(args) -> int:
     out = OutputFolder("--out", args.out)  # before any work
     try:
         from footplace._validate import positive_int
-        from footplace.experiments.noise_study import PARTS, check_parts, run_noise_study
+        from footplace.benchmark.checks import parse_limits
+        from footplace.benchmark.noise import dask_jobs_runner
+        from footplace.benchmark.run import check_where
+        from footplace.experiments.noise_study import PARTS, check_parts, noise_study_jobs, run_noise_study
 
         seeds = positive_int("--seeds", args.seeds)
         parts = check_parts(args.part) if args.part else PARTS
+        overrides = list(args.set or [])
+        methods = None
+        if args.methods:
+            from footplace.benchmark.run import resolve_methods
+
+            methods = resolve_methods(args.methods)
+        noise_study_jobs(methods=methods, parts=parts, overrides=overrides)  # checked before any work
+        limits = parse_limits(args.limit or [])
+        workers, scheduler = check_where(args.workers, args.scheduler, 5.0, limits)
+        runner = dask_jobs_runner(
+            workers=workers,
+            scheduler=scheduler,
+            task_timeout=limits.task_timeout,
+            progress=not args.no_progress,
+        )
         print(f"noise-study: Case 2 at 20, 30, 40, 60 dB, parts {', '.join(parts)}, {seeds} seeds ...")
+        sys.stdout.flush()
         start = time.perf_counter()
-        study = run_noise_study(seeds=seeds, parts=parts)
+        study = run_noise_study(
+            seeds=seeds, methods=methods, parts=parts, overrides=overrides, run_jobs=runner
+        )
         files = out.write(study.write)
     finally:
         out.discard()
@@ -494,6 +515,36 @@ def _parser() -> argparse.ArgumentParser:
         metavar="PART",
         help="run only this part: levels (every estimator), bias (COM bias and process noise), "
         "sigma_a (the Kalman filters' σ_a); repeatable (default: all three)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a field of the study's scenario, e.g. walker.backend=mypkg.sim:MyWalker",
+    )
+    p.add_argument(
+        "--methods",
+        action="append",
+        metavar="NAME",
+        help="controllers (names or package.module:Class), repeatable or comma-separated "
+        "(default: every built-in controller but those equal to lip)",
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=float,
+        default=None,
+        help="Dask LocalCluster worker processes (default: one per core); 0 runs in this process",
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--limit",
+        action="append",
+        metavar="NAME=VALUE",
+        help="raise a resource limit, e.g. task_timeout=7200",
     )
     p.set_defaults(run=_noise_study)
 

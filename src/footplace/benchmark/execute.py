@@ -37,6 +37,7 @@ from footplace.benchmark.tasks import (
     error_rows,
     normalize,
     run_task,
+    task_backends,
     task_code,
 )
 
@@ -177,7 +178,8 @@ def run_within(task: Task, timeout: float | None = None) -> TaskResult:
             f"TimeoutError: the batch ran longer than the task timeout of {timeout:g} s "
             "(raise it with --limit task_timeout=SECONDS)"
         )
-        return TaskResult(task.key, task_code(task.method), error_rows(task, message), error=message)
+        code = task_code(task.method, task_backends(task.points))
+        return TaskResult(task.key, code, error_rows(task, message), error=message)
     if "error" in box:
         raise box["error"]
     return box["result"]

@@ -16,12 +16,14 @@ from tqdm import tqdm
 __all__ = ["Progress", "starting"]
 
 
-def starting(what: str, tasks: int, walkers: int, *, enabled: bool = True, stream=None) -> None:
+def starting(
+    what: str, tasks: int, walkers: int, *, enabled: bool = True, stream=None, label: str = "benchmark"
+) -> None:
     """One line saying that ``what`` (the executor) is starting for ``tasks`` batches of ``walkers`` runs."""
     if not enabled:
         return
     stream = sys.stderr if stream is None else stream
-    stream.write(f"benchmark: starting {what} for {walkers} runs in {tasks} batches …\n")
+    stream.write(f"{label}: starting {what} for {walkers} runs in {tasks} batches …\n")
     stream.flush()
 
 
@@ -33,9 +35,13 @@ class Progress:
         tasks: batches to run.
         enabled: False draws nothing.
         stream: where to draw (default ``sys.stderr``).
+        label: the bar's name (``benchmark``, ``noise-study``).
     """
 
-    def __init__(self, total: int, tasks: int, *, enabled: bool = True, stream=None):
+    def __init__(
+        self, total: int, tasks: int, *, enabled: bool = True, stream=None, label: str = "benchmark"
+    ):
+        self.label = label
         self.total = max(int(total), 0)
         self.tasks = int(tasks)
         self.done = 0
@@ -48,7 +54,7 @@ class Progress:
         self._bar = None
         if self._tty:
             self._bar = tqdm(
-                total=self.total, desc="benchmark", unit="run", file=self.stream, mininterval=0.1, leave=True,
+                total=self.total, desc=self.label, unit="run", file=self.stream, mininterval=0.1, leave=True,
                 dynamic_ncols=True, postfix=self._postfix(),
             )  # fmt: skip
 
@@ -87,7 +93,7 @@ class Progress:
             self.done,
             self.total,
             time.perf_counter() - self._start,
-            prefix="benchmark",
+            prefix=self.label,
             unit="run",
             ncols=100,
             ascii=True,  # a log file: no block characters

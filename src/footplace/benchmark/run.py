@@ -63,6 +63,7 @@ from footplace.benchmark.tasks import (
     error_rows,
     normalize,
     plan_tasks,
+    task_backends,
     task_code,
 )
 from footplace.control.registry import plugin_fingerprint
@@ -163,7 +164,12 @@ def _count(name: str, value, minimum: int, maximum: int | None = None, limit: st
     return value
 
 
-def _check_where(workers, scheduler, connect_timeout, limits: Limits):
+def check_where(workers, scheduler, connect_timeout, limits: Limits):
+    """``(workers, scheduler)`` checked: not both, workers within the cores (and ``limits``), a valid address.
+
+    Raises:
+        ConfigError: naming ``--workers``, ``--scheduler`` or ``--connect-timeout``.
+    """
     if scheduler is not None and workers is not None:
         raise ConfigError("--workers", workers, "cannot be combined with --scheduler")
     if workers is not None:
@@ -276,7 +282,7 @@ def run_benchmark(
     overrides = list(overrides)
     seeds = _count("--seeds", seeds, 1, limits.seeds, "seeds")
     batch_size = _count("--batch-size", batch_size, 1)
-    workers, scheduler = _check_where(workers, scheduler, connect_timeout, limits)
+    workers, scheduler = check_where(workers, scheduler, connect_timeout, limits)
     methods = resolve_methods(methods)
     points = select_points(scenarios, overrides)
     runs = len(points) * len(methods) * seeds
@@ -349,7 +355,7 @@ def run_benchmark(
                     for task, result in executor.run(pending):
                         if isinstance(result, BaseException):
                             reason = f"lost by the executor: {type(result).__name__}: {result}"
-                        elif result.fingerprint != task_code(task.method):
+                        elif result.fingerprint != task_code(task.method, task_backends(task.points)):
                             reason = "lost: the worker ran other footplace or plug-in code"
                         else:
                             reason = result.error

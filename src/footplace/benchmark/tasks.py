@@ -37,6 +37,7 @@ from footplace.control.registry import plugin_fingerprint
 from footplace.experiments.metrics import Metrics, evaluate
 from footplace.experiments.runner import batch_key, build_batch, run_batch
 from footplace.sim import Status
+from footplace.sim.plugins import backend_fingerprint
 
 __all__ = [
     "BOOLEAN_METRICS",
@@ -52,6 +53,7 @@ __all__ = [
     "normalize",
     "plan_tasks",
     "run_task",
+    "task_backends",
     "task_code",
 ]
 
@@ -173,10 +175,21 @@ class TaskResult:
         return bool(self.error)
 
 
-def task_code(method: str) -> str:
-    """The code a task of ``method`` runs: footplace's simulation code and the plug-in's own."""
-    plugin = plugin_fingerprint(method)
-    return code_fingerprint() if not plugin else f"{code_fingerprint()}+{plugin}"
+def task_code(method: str, backends=()) -> str:
+    """The code a task runs: footplace's simulation code, the controller plug-in's and plug-in backends'.
+
+    Args:
+        method: the controller.
+        backends: the ``walker.backend`` names of the task's scenarios (built-ins add nothing).
+    """
+    parts = [code_fingerprint(), plugin_fingerprint(method)]
+    parts += [backend_fingerprint(name) for name in sorted(set(backends))]
+    return "+".join(p for p in parts if p)
+
+
+def task_backends(points) -> tuple[str, ...]:
+    """The ``walker.backend`` names of ``points`` (scenario points), sorted."""
+    return tuple(sorted({p.scenario.walker.backend for p in points}))
 
 
 def _task_key(method: str, units, code: str) -> str:
@@ -219,7 +232,6 @@ def plan_tasks(
     seeds = tuple(int(s) for s in seeds)
     tasks = []
     for method in methods:
-        code = task_code(method)
         groups: dict[tuple, list] = {}
         for point in points:
             groups.setdefault(_batch_signature(point, method), []).append(point)
@@ -245,7 +257,7 @@ def plan_tasks(
                             method,
                             tuple(p for p, _ in part),
                             tuple(c for _, c in part),
-                            _task_key(method, part, code),
+                            _task_key(method, part, task_code(method, task_backends(p for p, _ in part))),
                         )
                     )
     return tasks
@@ -294,14 +306,19 @@ def run_task(task: Task) -> TaskResult:
             metrics = evaluate(log, events=batch.push_times)
     except Exception as exc:  # a controller bug must not end the sweep, but fails the run
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
-        return TaskResult(task.key, task_code(task.method), error_rows(task, message), error=message)
+        return TaskResult(
+            task.key,
+            task_code(task.method, task_backends(task.points)),
+            error_rows(task, message),
+            error=message,
+        )
     rows = _context_rows(task)
     rows["status"] = [STATUS.get(int(code), f"status {int(code)}") for code in log.status[-1]]
     rows["error"] = [""] * task.walkers
     for name in METRICS:
         values = getattr(metrics, name)
         rows[name] = [bool(v) for v in values] if name in BOOLEAN_METRICS else values.astype(float).tolist()
-    return TaskResult(task.key, task_code(task.method), rows)
+    return TaskResult(task.key, task_code(task.method, task_backends(task.points)), rows)
 
 
 def normalize(frame):

@@ -3,7 +3,7 @@
 :func:`build_backend` turns the ``[walker]`` (and, for MuJoCo, ``[biped]``
 or ``[humanoid]``, ``[gait]``, ``[push]``) tables of a batch of scenarios into one backend of
 :mod:`footplace.sim.backend`. Everything random about a walker comes from
-its own seed (:func:`footplace.experiments.runner.stream_seed`), never from
+its own seed (:func:`footplace.experiments.streams.stream_seed`), never from
 its batch-mates:
 
 * initial state jitter: ``walker.initial_velocity_jitter`` σ [m/s], one
@@ -26,14 +26,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from footplace.errors import ConfigError
+from footplace._plugins import one_line
+from footplace.errors import ConfigError, FootplaceError
 from footplace.experiments.scenario import Scenario, per_axis
-from footplace.sim import LipWalker
+from footplace.experiments.streams import FORCE_PUSHES, INITIAL, stream_seed
+from footplace.sim import BackendSetup, LipWalker
+from footplace.sim.plugins import backend_options, is_builtin, resolve_backend
 
 __all__ = ["FORCE_PUSHES", "INITIAL", "BuiltBackend", "build_backend", "force_pushes"]
 
-INITIAL, FORCE_PUSHES = 16, 17
-"""Random streams of one walker (``stream_seed(seed, stream)``) for its initial jitter and force pushes."""
 
 
 class BuiltBackend(NamedTuple):
@@ -60,8 +61,6 @@ def _same(scenarios, getter, field):
 
 def _initial_velocity(scenarios, seeds, axes):
     """``(n, d)`` initial velocities [m/s]: the scenario's, plus its seed's jitter."""
-    from footplace.experiments.runner import stream_seed
-
     base = np.array([per_axis(s.walker.initial_velocity, axes) for s in scenarios], dtype=float)
     for i, (s, seed) in enumerate(zip(scenarios, seeds, strict=True)):
         sigma = s.walker.initial_velocity_jitter
@@ -77,7 +76,6 @@ def force_pushes(scenarios: Sequence[Scenario], seeds, axes: int):
     per-walker start, duration and force (zero force where a walker has fewer
     pushes); start times are drawn per walker from stream :data:`FORCE_PUSHES`.
     """
-    from footplace.experiments.runner import stream_seed
     from footplace.sim.mujoco import Push
 
     n = len(scenarios)
@@ -125,6 +123,8 @@ def build_backend(
     n = len(scenarios)
     velocity = _initial_velocity(scenarios, seeds, axes)
     offsets = np.array([per_axis(s.walker.initial_com_rel_stance, axes) for s in scenarios], dtype=float)
+    if not is_builtin(name):
+        return _plugin_backend(name, scenarios, seeds, offsets, velocity, axes)
     if name == "lip":
         backend = LipWalker(
             np.array([s.walker.com_height for s in scenarios], dtype=float),
@@ -166,3 +166,36 @@ def build_backend(
         nthread=nthread,
     )
     return BuiltBackend(backend, times)
+
+
+def _plugin_backend(name, scenarios, seeds, offsets, velocity, axes) -> BuiltBackend:
+    """A plug-in backend ``name`` built from :class:`~footplace.sim.BackendSetup` (its options shared)."""
+    import json
+
+    tables = {json.dumps(s.backend, sort_keys=True) for s in scenarios}
+    if len(tables) != 1:
+        raise ConfigError("backend", sorted(tables), "must be the same for every walker of a batch")
+    cls = resolve_backend(name)
+    n = len(scenarios)
+    setup = BackendSetup(
+        n=n,
+        axes=axes,
+        dt=_same(scenarios, lambda s: s.walker.dt, "walker.dt"),
+        step_time=_same(scenarios, lambda s: s.walker.step_time, "walker.step_time"),
+        com_height=np.array([s.walker.com_height for s in scenarios], dtype=float),
+        reach=_same(scenarios, lambda s: s.walker.reach, "walker.reach"),
+        initial_com_rel_stance=offsets,
+        initial_velocity=velocity,
+        initial_stance_side=np.array([s.walker.initial_stance_side for s in scenarios], dtype=np.int8),
+        seeds=np.asarray(seeds, dtype=np.int64),
+        options=backend_options(name, scenarios[0].backend),
+    )
+    try:
+        backend = cls(setup)
+    except FootplaceError:
+        raise
+    except Exception as exc:  # a plug-in's constructor that fails names itself, in one line
+        raise ConfigError(
+            "walker.backend", name, f"{cls.__name__}(setup) raised {type(exc).__name__}: {one_line(exc)}"
+        ) from None
+    return BuiltBackend(backend, np.full((n, 0), np.inf))

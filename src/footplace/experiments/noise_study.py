@@ -38,11 +38,20 @@ from footplace.control import POLICIES, SAME_AS_LIP
 from footplace.errors import ConfigError
 from footplace.experiments.metrics import evaluate
 from footplace.experiments.runner import simulate
-from footplace.experiments.scenario import load_scenario
+from footplace.experiments.scenario import Scenario, load_scenario
 from footplace.experiments.tables import write_table_files
 from footplace.sensing.estimators import ESTIMATORS
 
-__all__ = ["NOISE_LEVELS", "PARTS", "NoiseStudy", "check_parts", "run_noise_study"]
+__all__ = [
+    "NOISE_LEVELS",
+    "PARTS",
+    "NoiseJob",
+    "NoiseStudy",
+    "check_parts",
+    "noise_study_jobs",
+    "run_jobs_in_process",
+    "run_noise_study",
+]
 
 NOISE_LEVELS = (20.0, 30.0, 40.0, 60.0)
 """SNRs of the study [dB]."""
@@ -255,27 +264,50 @@ def check_parts(parts) -> tuple[str, ...]:
     return parts
 
 
-def run_noise_study(
-    seeds: int = 100,
+@dataclass(frozen=True)
+class NoiseJob:
+    """One cell of the study for one controller: its settings, its scenario and the controller.
+
+    Attributes:
+        cell: the cell's settings (``snr_db``, ``estimator``, ``replan_period``,
+            ``bias``, ``process_std``, ``kalman_acceleration_std``).
+        scenario: the scenario of the cell (the base with the cell's ``--set`` s).
+        method: the controller.
+    """
+
+    cell: dict
+    scenario: Scenario
+    method: str
+
+
+def noise_study_jobs(
     snrs=NOISE_LEVELS,
     estimators=ESTIMATORS,
     replan=REPLAN,
     methods=None,
     scenario: str = "case2",
     parts=PARTS,
-) -> NoiseStudy:
-    """Run the study (one batch of ``seeds`` walkers per cell and controller).
+    overrides=(),
+) -> list[NoiseJob]:
+    """Every (cell, controller) of the study, in its table's order.
+
+    ``overrides`` (``--set`` assignments) apply to the base scenario first,
+    e.g. ``walker.backend=mypkg.sim:MyWalker`` to run the study on your own
+    simulator; the process-noise rows are the LIP walker's and are left out
+    on any other backend.
 
     Raises:
-        ConfigError: ``parts`` names a part not in :data:`PARTS`.
+        ConfigError: ``parts`` names a part not in :data:`PARTS`, or an override is invalid.
     """
     parts = check_parts(parts)
     methods = sorted(set(POLICIES) - set(LEFT_OUT)) if methods is None else list(methods)
-    base = load_scenario(scenario)
-    rows = []
+    base = load_scenario(scenario).with_overrides(list(overrides))
+    jobs = []
     for (snr, estimator, period, bias, process, sigma_a), names in _cells(
         parts, snrs, estimators, replan, methods
     ).items():
+        if process and base.walker.backend != "lip":
+            continue  # walker.acceleration_std is the LIP walker's process noise
         sets = [
             f"sensor.snr_db={snr}",
             f'robot.state_estimator="{estimator}"',
@@ -286,22 +318,72 @@ def run_noise_study(
             f"robot.kalman_acceleration_std={sigma_a}",
         ]
         point = base.with_overrides(sets)
-        for method in names:
-            m = evaluate(simulate([point] * seeds, method, seeds=list(range(seeds))))
-            rows.append(
-                {
-                    "scenario": scenario,
-                    "snr_db": snr,
-                    "estimator": estimator,
-                    "replan_period": period,
-                    "bias": bias,
-                    "process_std": process,
-                    "kalman_acceleration_std": sigma_a,
-                    "method": method,
-                    "true_median": _median(m.sse_true, m.fell),
-                    "measured_median": _median(m.sse_measured, m.fell),
-                    "converged": float(np.mean(np.isfinite(m.convergence_time))),
-                    "fall_rate": float(np.mean(m.fell)),
-                }
-            )
+        cell = {
+            "snr_db": snr,
+            "estimator": estimator,
+            "replan_period": period,
+            "bias": bias,
+            "process_std": process,
+            "kalman_acceleration_std": sigma_a,
+        }
+        jobs += [NoiseJob(cell, point, method) for method in names]
+    return jobs
+
+
+def run_jobs_in_process(jobs, seeds: int) -> list[dict]:
+    """Each job's per-seed metrics in this process: ``sse_true``, ``sse_measured``,
+    ``convergence_time`` and ``fell``, ``(seeds,)`` arrays (one batch of ``seeds`` walkers a job)."""
+    out = []
+    for job in jobs:
+        m = evaluate(simulate([job.scenario] * seeds, job.method, seeds=list(range(seeds))))
+        out.append(
+            {
+                "sse_true": m.sse_true,
+                "sse_measured": m.sse_measured,
+                "convergence_time": m.convergence_time,
+                "fell": m.fell,
+            }
+        )
+    return out
+
+
+def run_noise_study(
+    seeds: int = 100,
+    snrs=NOISE_LEVELS,
+    estimators=ESTIMATORS,
+    replan=REPLAN,
+    methods=None,
+    scenario: str = "case2",
+    parts=PARTS,
+    overrides=(),
+    run_jobs=None,
+) -> NoiseStudy:
+    """Run the study (one batch of ``seeds`` walkers per cell and controller).
+
+    Args:
+        run_jobs: ``run_jobs(jobs, seeds) -> [metrics per job]`` (see
+            :func:`run_jobs_in_process`, the default; the command line runs
+            them as benchmark batches on Dask with a progress bar,
+            :func:`footplace.benchmark.noise.dask_jobs_runner`).
+
+    Raises:
+        ConfigError: ``parts`` names a part not in :data:`PARTS`.
+    """
+    parts = check_parts(parts)
+    jobs = noise_study_jobs(snrs, estimators, replan, methods, scenario, parts, overrides)
+    results = (run_jobs or run_jobs_in_process)(jobs, seeds)
+    rows = []
+    for job, m in zip(jobs, results, strict=True):
+        fell = np.asarray(m["fell"], dtype=bool)
+        rows.append(
+            {
+                "scenario": scenario,
+                **job.cell,
+                "method": job.method,
+                "true_median": _median(np.asarray(m["sse_true"], dtype=float), fell),
+                "measured_median": _median(np.asarray(m["sse_measured"], dtype=float), fell),
+                "converged": float(np.mean(np.isfinite(np.asarray(m["convergence_time"], dtype=float)))),
+                "fall_rate": float(np.mean(fell)),
+            }
+        )
     return NoiseStudy(tuple(rows), seeds, parts)

@@ -20,19 +20,12 @@ from footplace.errors import ConfigError
 from footplace.experiments.backends import build_backend
 from footplace.experiments.resources import check_batch
 from footplace.experiments.scenario import Scenario, per_axis
+from footplace.experiments.streams import LOSSES, NOISE, PROCESS, PUSHES, stream_seed
 from footplace.models import gait_rms, lateral_gait_rms, lateral_target_velocity, time_constant
 from footplace.sensing import SensorChain, noise_std_for_snr
 from footplace.sim import LipWalker, StepLog, run_episode
 
 __all__ = ["Batch", "batch_key", "build_batch", "robot_knowledge", "run_batch", "simulate", "stream_seed"]
-
-# independent random streams of one walker, keyed by (seed, stream)
-NOISE, PUSHES, LOSSES, PROCESS = 0, 1, 2, 3
-
-
-def stream_seed(seed, stream):
-    """A 64-bit seed for ``stream`` of the walker seeded ``seed``."""
-    return int(np.random.SeedSequence([int(seed), int(stream)]).generate_state(1, np.uint64)[0])
 
 
 @dataclass(frozen=True)
@@ -113,6 +106,7 @@ def batch_key(scenario: Scenario, method: str) -> tuple:
         s.robot.kalman_acceleration_std,
         s.robot.velocity_signal,
         json.dumps(s.policy_options(method), sort_keys=True),
+        json.dumps(s.backend, sort_keys=True),
         json.dumps(body, sort_keys=True),
     )
 

@@ -41,6 +41,7 @@ from footplace.sensing.estimators import ESTIMATORS
 from footplace.sim.mujoco.ranges import check_speeds
 from footplace.sim.mujoco.robots.humanoid_spec import HumanoidSpec, load_humanoid_spec
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec, PushSpec
+from footplace.sim.plugins import BUILTIN_BACKENDS, backend_options, is_builtin
 
 __all__ = [
     "CommandSpec",
@@ -91,8 +92,9 @@ def per_axis(value, axes) -> tuple:
 MIN_SNR_DB = -100.0
 """Lowest accepted ``sensor.snr_db`` [dB]: noise of 10^5 times the signal's RMS."""
 
-BACKENDS = ("lip", "mujoco")
-"""Simulation backends a scenario can name in ``walker.backend``."""
+BACKENDS = BUILTIN_BACKENDS
+"""The built-in simulation backends a scenario can name in ``walker.backend`` (besides plug-ins,
+:mod:`footplace.sim.plugins`)."""
 
 VELOCITY_SIGNALS = ("com", "alip")
 """What ``robot.velocity_signal`` may name (:class:`RobotSpec`)."""
@@ -171,8 +173,10 @@ class WalkerSpec:
             raise ConfigError(
                 "walker.acceleration_std", self.acceleration_std, "is process noise of the LIP walker only"
             )
-        if self.backend not in BACKENDS:
-            raise UnknownNameError("walker.backend", self.backend, BACKENDS)
+        if not isinstance(self.backend, str) or not self.backend:
+            raise ConfigError(
+                "walker.backend", self.backend, "must be a backend name or package.module:Class"
+            )
         if not _is_int(self.axes) or self.axes not in (1, 2):
             raise ConfigError("walker.axes", self.axes, "must be 1 (sagittal) or 2 (3D)")
         for name in ("com_height", "step_time", "dt", "reach"):
@@ -415,6 +419,8 @@ _SECTIONS = {
     "gait": GaitSpec,
     "push": PushSpec,
 }
+_BACKEND = "backend"
+"""A plug-in backend's own section: its ``Options`` fields (:mod:`footplace.sim.plugins`)."""
 _HUMANOID = "humanoid"
 """The humanoid section: ``robot = NAME_OR_FILE`` plus any :class:`HumanoidSpec` field to override."""
 
@@ -459,6 +465,7 @@ class Scenario:
     gait: GaitSpec | None = None
     push: PushSpec | None = None
     humanoid: HumanoidSpec | None = None
+    backend: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
@@ -469,6 +476,7 @@ class Scenario:
         if not isinstance(self.policy, dict) or not all(isinstance(v, dict) for v in self.policy.values()):
             raise ConfigError("policy", self.policy, "must be a table of per-method tables")
         _check_mujoco(self)
+        _check_plugin_backend(self)
         axes = self.walker.axes
         if axes == 1 and isinstance(self.sensor.com_position_bias, tuple):
             raise ConfigError(
@@ -536,13 +544,15 @@ class Scenario:
                     top[key] = section(**value)
                 except TypeError as exc:  # pragma: no cover - guarded by the key check
                     raise ScenarioError(f"{source}: [{key}]: {exc}") from None
-            elif key in ("name", "description", "seed", "policy"):
+            elif key in ("name", "description", "seed", "policy", _BACKEND):
                 top[key] = value
             elif key == _HUMANOID:
                 top[key] = _humanoid_from_table(value, source)
             else:
                 raise UnknownNameError(
-                    "key", key, sorted([*_SECTIONS, _HUMANOID, "name", "description", "seed", "policy"])
+                    "key",
+                    key,
+                    sorted([*_SECTIONS, _HUMANOID, _BACKEND, "name", "description", "seed", "policy"]),
                 )
         return cls(**top)
 
@@ -574,6 +584,9 @@ class Scenario:
         for text in assignments:
             key, value = parse_override(text)
             parts = key.split(".")
+            if parts[0] == _BACKEND and len(parts) == 2 and parts[1]:  # a plug-in's option: checked by it
+                data.setdefault(_BACKEND, {})[parts[1]] = value
+                continue
             if parts[0] == "policy":  # policy.METHOD.OPTION: checked by the policy itself
                 if len(parts) != 3 or not all(parts):
                     raise ConfigError("--set", text, "a policy option looks like policy.METHOD.OPTION=VALUE")
@@ -720,6 +733,26 @@ def _shared_origins(data: dict) -> dict[str, str]:
     return origins
 
 
+def _check_plugin_backend(scenario: Scenario) -> None:
+    """A plug-in backend: it resolves, its ``[backend]`` table fits its options; built-ins take none."""
+    name, table = scenario.walker.backend, scenario.backend
+    if not isinstance(table, dict):
+        raise ConfigError(_BACKEND, table, "must be a table of the plug-in backend's options")
+    if is_builtin(name):
+        if table:
+            raise ConfigError(
+                _BACKEND, table, f"[backend] is a plug-in backend's section; {name!r} has its own"
+            )
+        return
+    backend_options(name, table)  # resolves the plug-in and validates its options, or raises
+    if scenario.disturbance.push_count:
+        raise ConfigError(
+            "disturbance.push_count",
+            scenario.disturbance.push_count,
+            f"velocity impulses are the LIP walker's, not {name!r}'s",
+        )
+
+
 def _check_mujoco(scenario: Scenario) -> None:
     """The mujoco-only sections: present only with ``walker.backend = "mujoco"``, filled and consistent."""
     walker = scenario.walker
@@ -839,7 +872,7 @@ def _all_keys(scenario: Scenario | None) -> list[str]:
     keys = ["name", "description", "seed"]
     for section in _SECTIONS:
         keys += [f"{section}.{f.name}" for f in fields(_SECTIONS[section])]
-    keys += [f"{_HUMANOID}.robot"] + [
+    keys += [f"{_BACKEND}.OPTION", f"{_HUMANOID}.robot"] + [
         f"{_HUMANOID}.{name}" for name in HumanoidSpec.field_names() if name != "source"
     ]
     return keys + ["policy.METHOD.OPTION"]

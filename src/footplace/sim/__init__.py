@@ -5,13 +5,14 @@ touchdown protocol for every backend. The MuJoCo biped lives in
 ``footplace.sim.mujoco`` (optional extra ``footplace[mujoco]``).
 """
 
-from footplace.sim.backend import Backend, Status, TrueState
+from footplace.sim.backend import Backend, BackendSetup, Status, TrueState
 from footplace.sim.episode import StepLog, TickTrace, run_episode
 from footplace.sim.lip import LipWalker
 from footplace.sim.walker import SagittalWalker
 
 __all__ = [
     "Backend",
+    "BackendSetup",
     "LipWalker",
     "SagittalWalker",
     "Status",

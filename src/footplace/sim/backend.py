@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from footplace.sensing import SensorChain
 
-__all__ = ["Backend", "Status", "TrueState"]
+__all__ = ["Backend", "BackendSetup", "Status", "TrueState"]
 
 
 class Status(IntEnum):
@@ -71,9 +71,50 @@ class TrueState:
     stance_side: NDArray[np.int8]
 
 
+@dataclass(frozen=True)
+class BackendSetup:
+    """What the scenarios of a batch tell a simulator about its ``n`` walkers.
+
+    A plug-in backend (:mod:`footplace.sim.plugins`) is built from this one
+    record, ``Class(setup)``. Arrays are per walker.
+
+    Attributes:
+        n: walkers.
+        axes: d, horizontal axes (1 sagittal, 2 sagittal + lateral).
+        dt: the tick the sensor chain runs at [s] (``walker.dt``).
+        step_time: T [s].
+        com_height: the true COM heights, ``(n,)`` [m].
+        reach: ``walker.reach`` [m] (a backend may use it for its falls).
+        initial_com_rel_stance: COM − stance foot at reset, ``(n, d)`` [m].
+        initial_velocity: COM velocity at reset, ``(n, d)`` [m/s] (with the
+            per-seed jitter already added).
+        initial_stance_side: +1 left, −1 right, ``(n,)``.
+        seeds: the walkers' seeds ``(n,)`` (derive a stream of your own from
+            them with :func:`footplace.experiments.stream_seed`).
+        options: the backend's validated ``Options`` (the scenario's
+            ``[backend]`` table).
+    """
+
+    n: int
+    axes: int
+    dt: float
+    step_time: float
+    com_height: NDArray[np.float64]
+    reach: float
+    initial_com_rel_stance: NDArray[np.float64]
+    initial_velocity: NDArray[np.float64]
+    initial_stance_side: NDArray[np.int8]
+    seeds: NDArray[np.int64]
+    options: object = None
+
+
 @runtime_checkable
 class Backend(Protocol):
     """A batch of ``n`` simulated walkers on ``axes`` horizontal axes.
+
+    ``isinstance(backend, Backend)`` checks that these attributes and methods
+    exist; a backend that creates its arrays in :meth:`reset` is not an
+    instance until then. The episode loop calls :meth:`reset` first.
 
     Attributes:
         n: walkers.
@@ -129,7 +170,8 @@ class Backend(Protocol):
         module docstring); a backend with a swing leg steers towards it.
         Walkers whose status is not WALKING stay frozen. ``on_tick``, if
         given, is called after every tick as ``on_tick(tick, com_rel_stance,
-        velocity)`` with the true ``(d, n)`` state (for traces).
+        velocity)`` with the true ``(d, n)`` state (for traces); ``tick``
+        counts from :meth:`reset` across steps (global, not within the step).
         """
 
     def touchdown(
