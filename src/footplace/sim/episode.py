@@ -48,11 +48,11 @@ from footplace._validate import (
     positive_int,
     shown,
 )
-from footplace.control import Policy, StepRecord, Touchdown
-from footplace.errors import ConfigError, FootplaceError, NonFinitePlacementError
-from footplace.models import propagate
+from footplace.control import Policy
+from footplace.errors import ConfigError, FootplaceError
 from footplace.sensing.chain import SensorChain, position_rows, velocity_rows
 from footplace.sim.backend import Backend, Status
+from footplace.sim.touchdown import StepBookkeeping
 
 if TYPE_CHECKING:
     import pandas
@@ -372,44 +372,40 @@ def run_episode(
     stance = backend.stance_foot()
     if recorder is not None:
         recorder.record(0, stance)
-    prev = None
+    books = StepBookkeeping(policy, starts_standing=standing)
     rot = _rotation(heading[0]) if turn else None  # world = R · step, per step; None: no turning
-    began, _ = measured(stance, rot)
-    began = -began  # p̃ = −x̃_0 for the first step
+    books.start(measured(stance, rot)[0])
     for step in range(steps):
         prev_rot, rot = rot, (_rotation(heading[step]) if turn else None)
         active = backend.status == Status.WALKING
         stance = backend.stance_foot()
         side = backend.stance_side.copy() if d > 1 else None
         mx0, mv0 = measured(stance, rot)
-        if not active.all():  # a frozen walker's readings are meaningless: plan from rest
-            mx0[~active] = 0.0
-            mv0[~active] = 0.0
-        if prev is not None:  # the record of step − 1, completed just now
-            valid = active & ~lost[step - 1] & (step > 1 or not standing)
-            final = mv0 if not turn else measured(stance, prev_rot)[1]
-            if turn and not active.all():
-                final[~active] = 0.0
-            policy.observe(StepRecord(prev[0], prev[1], final, prev[2], targets[step - 1], prev[3]), valid)
-        alpha_log[step] = policy.alpha
-        beta_log[step] = policy.beta
         plan_target = targets[step + 1]
         if turn:  # the target of step n+1 lives in its own frame, turned by ω T
             plan_target = _times(plan_target, turn_step.T)
-        placement, frozen, clamped = _plan(policy, Touchdown(mx0, mv0, plan_target, side))
-        clamp_log[step] = clamped & active
-        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
-        placement = np.where((active & ~bad)[:, None], placement, 0.0)
+        plan = books.touchdown(
+            mx0,
+            mv0,
+            plan_target,
+            stance_side=side,
+            active=active,
+            lost=lost[step - 1] if step else None,
+            final_velocity=measured(stance, prev_rot)[1] if turn and step else None,
+            previous_target=targets[step - 1] if step else None,
+        )
+        alpha_log[step] = policy.alpha  # the coefficients planned with (after the record)
+        beta_log[step] = policy.beta
+        placement, bad = plan.placement, plan.bad
+        clamp_log[step] = plan.clamped
         truth = backend.state()
+        x0, v0 = plan.com_rel_stance, plan.velocity  # as the policy saw them (from rest if down)
         log["com_rel_stance"][step] = _to_step(truth.com_rel_stance, rot)
         log["velocity_initial"][step] = _to_step(truth.velocity, rot)
-        log["measured_com_rel_stance"][step] = mx0
-        log["measured_velocity_initial"][step] = mv0
+        log["measured_com_rel_stance"][step] = x0
+        log["measured_velocity_initial"][step] = v0
         log["stance_foot"][step] = stance
-        if side is not None:
-            side_log[step] = side
-        else:
-            side_log[step] = 1
+        side_log[step] = side if side is not None else 1
         if bad.any():  # a policy bug: freeze that walker, never propagate it
             backend.status[bad] = Status.NONFINITE_PLACEMENT
             backend.freeze(bad)
@@ -419,7 +415,7 @@ def run_episode(
         if replan_ticks:
             world = _advance_replanning(
                 backend,
-                policy,
+                books,
                 sensor,
                 replan_ticks,
                 world,
@@ -433,16 +429,14 @@ def run_episode(
         realized = backend.touchdown(world, sensor, on_tick)
         if hasattr(sensor, "touchdown"):
             sensor.touchdown(backend.stance_foot())
-        active = backend.status == Status.WALKING
         out = sensor.output
         log["velocity_final"][step] = _to_step(backend.velocity_end, rot)
         log["measured_velocity_final"][step] = _to_step(out[vel_rows].T, rot)
         log["placement"][step] = placement
         log["placement_realized"][step] = _to_step(realized, rot)
         status_log[step] = backend.status
-        prev = (mx0, mv0, began, side)
         recorded = getattr(backend, "placement_recorded", None)  # a backend that records its own p̃
-        began = placement if recorded is None else np.array(_to_step(recorded, rot))
+        books.landed(placement if recorded is None else np.array(_to_step(recorded, rot)))
     return StepLog(
         time_end=(np.arange(steps) + 1) * backend.step_time,
         target_velocity=np.array(targets[:-1]),
@@ -509,45 +503,27 @@ def _replan_ticks(backend, period, lead):
     return [b - a for a, b in zip([0, *marks[:-1]], marks, strict=True)]
 
 
-def _advance_replanning(backend, policy, sensor, chunks, world, target, side, measure, rot, on_tick, clamped):
+def _advance_replanning(backend, books, sensor, chunks, world, target, side, measure, rot, on_tick, clamped):
     """Advance through the step in ``chunks``, re-planning after each from the fresher measurement.
 
     ``measure()`` gives the measured COM relative to stance and velocity in the
     step frame; ``rot`` turns step-frame placements into world axes.
     ``clamped`` ``(n,)`` gains (in place) every walker whose re-plan was clamped.
     """
-    t_c = policy.t_c.reshape(backend.n, backend.axes)
     elapsed = 0
     for ticks in chunks:
         backend.advance(ticks, world, sensor, on_tick)
         elapsed += ticks
         rel, vel = measure()
-        x0, v0 = propagate(rel, vel, -elapsed * backend.dt, t_c)  # Φ(−t): back to the step's start
         active = backend.status == Status.WALKING
-        x0 = np.where(active[:, None], x0, 0.0)
-        v0 = np.where(active[:, None], v0, 0.0)
-        placement, frozen, now_clamped = _plan(policy, Touchdown(x0, v0, target, side))
-        bad = active & (frozen | ~np.isfinite(placement).all(axis=-1))
-        if bad.any():  # a policy bug mid-step: freeze that walker, as at touchdown
-            backend.status[bad] = Status.NONFINITE_PLACEMENT
-            backend.freeze(bad)
-        fine = active & ~bad
-        clamped |= now_clamped & fine
-        world = np.where(fine[:, None], _to_world(placement, rot), world)
+        plan = books.replan(elapsed * backend.dt, rel, vel, target, stance_side=side, active=active)
+        if plan.bad.any():  # a policy bug mid-step: freeze that walker, as at touchdown
+            backend.status[plan.bad] = Status.NONFINITE_PLACEMENT
+            backend.freeze(plan.bad)
+        fine = active & ~plan.bad
+        clamped |= plan.clamped & fine
+        world = np.where(fine[:, None], _to_world(plan.placement, rot), world)
     return world
-
-
-def _plan(policy, touchdown):
-    """(placement ``(n, d)``, walkers without a finite one ``(n,)``, walkers clamped ``(n,)``).
-
-    A :class:`~footplace.errors.NonFinitePlacementError` is not an error of
-    the run: its walkers are frozen by the caller, the others walk on.
-    """
-    try:
-        placement = policy.plan(touchdown)
-    except NonFinitePlacementError as exc:
-        return np.asarray(exc.placement), np.asarray(exc.walkers, bool), np.asarray(exc.clamped, bool)
-    return placement, np.zeros(policy.n, bool), policy.clamped
 
 
 class _TraceRecorder:
