@@ -8,14 +8,19 @@ touchdown protocol for every backend. The MuJoCo biped lives in
 from footplace.sim.backend import Backend, BackendSetup, Status, TrueState
 from footplace.sim.episode import StepLog, TickTrace, run_episode
 from footplace.sim.lip import LipWalker
+from footplace.sim.robot_loop import RobotLoop
+from footplace.sim.touchdown import Plan, StepBookkeeping
 from footplace.sim.walker import SagittalWalker
 
 __all__ = [
     "Backend",
     "BackendSetup",
     "LipWalker",
+    "Plan",
+    "RobotLoop",
     "SagittalWalker",
     "Status",
+    "StepBookkeeping",
     "StepLog",
     "TickTrace",
     "TrueState",

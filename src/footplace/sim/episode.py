@@ -435,7 +435,9 @@ def run_episode(
         log["placement"][step] = placement
         log["placement_realized"][step] = _to_step(realized, rot)
         status_log[step] = backend.status
-        recorded = getattr(backend, "placement_recorded", None)  # a backend that records its own p̃
+        # the p̃ that begins the next step: the placement planned at this touchdown (StepBookkeeping.landed),
+        # or the backend's own record
+        recorded = getattr(backend, "placement_recorded", None)
         books.landed(placement if recorded is None else np.array(_to_step(recorded, rot)))
     return StepLog(
         time_end=(np.arange(steps) + 1) * backend.step_time,

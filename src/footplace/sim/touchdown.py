@@ -157,8 +157,19 @@ class StepBookkeeping:
         return self._plan(x0, v0, target, stance_side, active)
 
     def landed(self, began: NDArray[np.float64]) -> None:
-        """Step n's foot is down: ``began`` ``(n, d)`` is the p̃ that begins step n+1 (the commanded
-        placement, or the one the robot recorded), step frame [m]."""
+        """Step n's foot is down: ``began`` ``(n, d)`` is the p̃ that begins step n+1, step frame [m].
+
+        What the simulators' loop records: the robot's own record where its
+        backend keeps one (the MuJoCo backend's ``placement_recorded``, the
+        foot sent after every re-plan), else the placement planned at the
+        touchdown. With re-planning on the LIP walker that is not where the
+        foot went (the last re-plan is): measured, recording the last re-plan
+        instead raises ``online``'s true error in Case 4 at 30 dB with the
+        Kalman estimator, re-planned every 50 ms, from 0.010 to 0.14 m/s
+        (``online_robust`` 0.011 to 0.14; ``lip_integral`` and capture point do
+        not learn from it). Why the stale plan serves the regression better
+        is not understood yet; the record is kept as it was.
+        """
         x0, v0, side = self._pending
         self._previous = (x0, v0, self._began, side)
         self._began = np.array(began, dtype=float)
