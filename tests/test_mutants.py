@@ -251,8 +251,8 @@ def test_step_width_error_is_per_walker_over_the_last_steps_only():
     commanded = np.array([0.2, 0.25, 0.1])
     m = evaluate(dataclasses.replace(log, stance_foot=feet), step_width=commanded)
     np.testing.assert_allclose(m.step_width_error, [0.0, 0.05, 0.1], rtol=0, atol=1e-12)
-    # no commanded width: undefined, not a number against None
-    assert np.isnan(evaluate(log).step_width_error).all()
+    # no commanded width (none given, none in the log): undefined, not a number against None
+    assert np.isnan(evaluate(dataclasses.replace(log, step_width=None)).step_width_error).all()
 
 
 # -- metrics: the table export ---------------------------------------------------------------------------

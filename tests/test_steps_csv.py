@@ -100,6 +100,8 @@ def recompute(s):
         for a, axis in enumerate("xy"):
             out[f"sse_true_{axis}"] = unless_fell(np.abs(err_true[tail, a]).mean())
             out[f"sse_measured_{axis}"] = unless_fell(np.abs(err_meas[tail, a]).mean())
+            for name in ("alpha", "beta"):  # the coefficients per axis, named
+                out[f"{name}_{axis}"] = [float(s[f"{name}_{j}"][-1, a]) for j in (1, 2, 3)]
         # w_n = s_n (−Δy_n + v̄_y T): Δy_n the next foothold's lateral offset in step n's frame
         widths = []
         for n in range(steps - 1):

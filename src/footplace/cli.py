@@ -138,11 +138,11 @@ def _json_ready(value):
     return value
 
 
-def _final_coefficients(coefficients) -> list[float]:
-    """Walker 0's last coefficients, ``(steps, n, 3)`` or the sagittal axis of ``(steps, n, d, 3)``."""
+def _final_coefficients(coefficients, axis: int = 0) -> list[float]:
+    """Walker 0's last coefficients, ``(steps, n, 3)`` or axis ``axis`` of ``(steps, n, d, 3)``."""
     final = coefficients[-1, 0]
     if final.ndim == 2:
-        final = final[0]
+        final = final[axis]
     return [float(c) for c in final]
 
 
@@ -242,6 +242,10 @@ def _simulate_result(method: str, scenario, log) -> dict:
     if scenario.walker.axes > 1:  # per axis, next to the fields above (their norm over the axes)
         for key in ("sse_true_x", "sse_true_y", "sse_measured_x", "sse_measured_y", "step_width_error"):
             result[key] = metrics[key]
+        # the coefficients per axis, named (alpha and beta above are the sagittal axis's, x)
+        for axis, suffix in ((0, "x"), (1, "y")):
+            result[f"alpha_{suffix}"] = _final_coefficients(log.alpha, axis)
+            result[f"beta_{suffix}"] = _final_coefficients(log.beta, axis)
     return result
 
 
@@ -293,9 +297,14 @@ def _print_result(result: dict, scenario, log) -> None:
         ),
         ("placement_error", metric("placement_error", "m")),
         *([("recoveries", _recoveries_line(result["recoveries"]))] if result["recoveries"] else []),
-        ("alpha", f"{_vector(result['alpha'])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"),
-        ("beta", f"{_vector(result['beta'])}  [s, s, m]; nominal {_vector(result['beta0'])}"),
     ]
+    axes = ("_x", "_y") if "alpha_y" in result else ("",)  # 3D: each axis named (y: in the mirrored frame)
+    for suffix in axes:
+        key = "alpha" + suffix if suffix else "alpha"
+        rows.append((key, f"{_vector(result[key])}  [1/s, –, m/s]; nominal {_vector(result['alpha0'])}"))
+    for suffix in axes:
+        key = "beta" + suffix if suffix else "beta"
+        rows.append((key, f"{_vector(result[key])}  [s, s, m]; nominal {_vector(result['beta0'])}"))
     for key, value in rows:
         print(f"{key:>18}: {value}")
 
@@ -385,12 +394,18 @@ def _summary(cls) -> str:
 
 
 def _controllers(args) -> int:
-    from footplace.control.registry import POLICIES, available_policies
+    from footplace.control.registry import POLICIES, available_policies, resolve_policy
 
-    names = available_policies()  # built-ins, then plug-ins (entry points are not loaded)
+    names = available_policies()  # built-ins, then plug-ins
     width = max(len(name) for name in names)
     for name, source in names.items():
-        summary = _summary(POLICIES[name]) if name in POLICIES else "(plug-in)"
+        if name in POLICIES:
+            summary = _summary(POLICIES[name])
+        else:  # a plug-in is loaded to read its docstring; one that fails says so and the list goes on
+            try:
+                summary = _summary(resolve_policy(name))
+            except FootplaceError as exc:
+                summary = f"(plug-in that fails to load: {exc})"
         print(f"{name:<{width}}  {summary}  [{source}]")
     return 0
 

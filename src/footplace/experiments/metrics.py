@@ -178,13 +178,16 @@ def evaluate(
         events: optional ``(n, k)`` event times [s] (pushes; inf pads);
             default: the pushes the log records (``log.push_times``). Command
             changes are found from the target schedule itself.
-        step_width: commanded step width per walker ``(n,)`` [m] (3D runs).
+        step_width: commanded step width per walker ``(n,)`` [m] (3D runs);
+            default: the width the log records (``log.step_width``).
 
     Raises:
         ConfigError: the run is shorter than twice ``steady_steps``
             (:func:`check_run_length`).
     """
     check_run_length(log.velocity_final.shape[0], steady_steps)
+    if step_width is None:
+        step_width = log.step_width
     err_true = log.velocity_final - log.target_velocity  # (steps, n, d)
     err_meas = log.measured_velocity_final - log.target_velocity
     tail = slice(-steady_steps, None)

@@ -29,7 +29,7 @@ _POLICY_ARGUMENTS = ("robot", "options", "n", "axes", "lateral_frame")
 """Policy arguments a ``[policy.METHOD]`` table may name here (build_batch refuses them itself)."""
 
 
-def check_batch(scenarios: Sequence, limits: ResourceLimits | None = None) -> None:
+def check_batch(scenarios: Sequence, limits: ResourceLimits | None = None, method: str | None = None) -> None:
     """Check that a batch of ``scenarios`` (one per walker) fits ``limits`` and names real policies.
 
     Args:
@@ -73,7 +73,7 @@ def check_batch(scenarios: Sequence, limits: ResourceLimits | None = None) -> No
     _check_force_pushes(scenarios, limits)
     for s in scenarios:
         _check_signal_levels(s)
-        check_policy_tables(s.policy)
+        check_policy_tables(s.policy, method)
 
 
 def _check_force_pushes(scenarios, limits: ResourceLimits | None) -> None:
@@ -133,8 +133,12 @@ def _check_signal_levels(scenario) -> None:
         raise ConfigError("sensor.snr_db", sensor.snr_db, "gives a non-finite noise level")
 
 
-def check_policy_tables(tables: dict) -> None:
+def check_policy_tables(tables: dict, method: str | None = None) -> None:
     """Every ``[policy.METHOD]`` table names a known controller and only its options.
+
+    A plug-in run as ``method`` (an import path or an entry point) may also be
+    given its options under its own ``name`` (``[policy.offset_lip]`` for
+    ``--method mypkg.mod:OffsetLipPolicy``).
 
     A table for a controller other than the one run is checked too (its
     values are checked when that controller is built). Robot-knowledge
@@ -146,13 +150,17 @@ def check_policy_tables(tables: dict) -> None:
             (``policy.METHOD.OPTION``).
         ConfigError: a controller named by an import path that does not import.
     """
-    for method, options in tables.items():
-        try:
-            cls = resolve_policy(method)
-        except UnknownNameError as exc:
-            raise UnknownNameError("controller in [policy]", f"policy.{method}", exc.known) from None
+    running = None if method is None else resolve_policy(method)
+    for name, options in tables.items():
+        if running is not None and name == running.name:
+            cls = running
+        else:
+            try:
+                cls = resolve_policy(name)
+            except UnknownNameError as exc:
+                raise UnknownNameError("controller in [policy]", f"policy.{name}", exc.known) from None
         allowed = (*cls.option_names(), *RobotKnowledge.field_names(), *_POLICY_ARGUMENTS)
         for key in options:
             if key not in allowed:
-                known = sorted(cls.option_names()) or [f"none ({method} has no options)"]
-                raise UnknownNameError(f"option of controller {method!r}", f"policy.{method}.{key}", known)
+                known = sorted(cls.option_names()) or [f"none ({name} has no options)"]
+                raise UnknownNameError(f"option of controller {name!r}", f"policy.{name}.{key}", known)

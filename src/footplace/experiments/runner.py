@@ -181,7 +181,7 @@ def build_batch(
             ``DEFAULT_LIMITS``; see :func:`~footplace.experiments.resources.check_batch`).
     """
     scenarios = list(scenarios)
-    check_batch(scenarios, limits)
+    check_batch(scenarios, limits, method)
     n = len(scenarios)
     if n == 0:
         raise ConfigError("scenarios", [], "need at least one")
@@ -323,7 +323,11 @@ def run_batch(batch: Batch, *, trace=False) -> StepLog:
         replan_lead=batch.replan_lead,
         trace=trace,
     )
-    log = dataclasses.replace(log, push_times=np.array(batch.push_times, dtype=float))
+    log = dataclasses.replace(
+        log,
+        push_times=np.array(batch.push_times, dtype=float),
+        step_width=None if batch.step_width is None else np.array(batch.step_width, dtype=float),
+    )
     oracle = getattr(batch.backend, "ideal_placement", None)
     if oracle is None:
         return log

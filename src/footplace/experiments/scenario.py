@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from footplace._validate import check_step_exponent, finite, non_negative, positive, positive_int, whole_ratio
-from footplace.errors import ConfigError, ScenarioError, UnknownNameError
+from footplace.errors import ConfigError, FootplaceError, ScenarioError, UnknownNameError
 from footplace.models import GRAVITY
 from footplace.sensing.estimators import ESTIMATORS
 from footplace.sim.mujoco.ranges import check_speeds
@@ -588,9 +588,10 @@ class Scenario:
                 data.setdefault(_BACKEND, {})[parts[1]] = value
                 continue
             if parts[0] == "policy":  # policy.METHOD.OPTION: checked by the policy itself
-                if len(parts) != 3 or not all(parts):
+                method, _, option = key[len("policy.") :].rpartition(".")  # METHOD may be mypkg.mod:Class
+                if not method or not option:
                     raise ConfigError("--set", text, "a policy option looks like policy.METHOD.OPTION=VALUE")
-                data["policy"].setdefault(parts[1], {})[parts[2]] = value
+                data["policy"].setdefault(method, {})[option] = value
                 continue
             target = data
             if len(parts) == 2 and parts[0] in _SECTIONS:  # an absent (mujoco-only) section
@@ -605,8 +606,24 @@ class Scenario:
         return Scenario.from_dict(data, source="--set")
 
     def policy_options(self, method: str) -> dict:
-        """Keyword options for ``method`` from the ``[policy.METHOD]`` table."""
-        return dict(self.policy.get(method, {}))
+        """Keyword options for ``method`` from the ``[policy.METHOD]`` table.
+
+        A plug-in's options may be keyed by its import path or entry-point name
+        (as ``--method`` names it) or by the controller's own ``name``
+        (``policy.offset_lip.gain`` for ``--method mypkg.mod:OffsetLipPolicy``);
+        the key the method is given by wins.
+        """
+        if method in self.policy:
+            return dict(self.policy[method])
+        if isinstance(method, str) and (":" in method or method not in BUILTIN_POLICY_NAMES()):
+            from footplace.control.registry import resolve_policy
+
+            try:
+                name = resolve_policy(method).name
+            except FootplaceError:
+                return {}
+            return dict(self.policy.get(name, {}))
+        return {}
 
 
 _MUJOCO_SHARED = (
@@ -850,6 +867,13 @@ def _check_humanoid(scenario: Scenario) -> None:
             gait.control_period,
             f"must be 1 to 4 physics steps of humanoid.timestep={spec.timestep} (the whole-body controller)",
         )
+
+
+def BUILTIN_POLICY_NAMES() -> tuple[str, ...]:  # noqa: N802 -- read lazily: control imports nothing from here
+    """The built-in controllers' names."""
+    from footplace.control.registry import POLICIES
+
+    return tuple(POLICIES)
 
 
 def _keys_near(key: str) -> list[str]:

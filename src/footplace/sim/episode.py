@@ -105,6 +105,9 @@ class StepLog:
         push_times: when the run's pushes began, ``(n, k)`` [s], sorted,
             inf-padded; None where the caller did not record them (the
             backend owns its pushes: the experiment runner adds them).
+        step_width: the commanded step width per walker ``(n,)`` [m] (3D;
+            the experiment runner adds it, so that
+            :func:`~footplace.experiments.evaluate` finds it); None if not recorded.
     """
 
     time_end: NDArray[np.float64]
@@ -128,6 +131,7 @@ class StepLog:
     trace: TickTrace | None = None
     placement_clamped: NDArray[np.bool_] | None = None
     push_times: NDArray[np.float64] | None = None
+    step_width: NDArray[np.float64] | None = None
 
     @property
     def axes(self) -> int:
