@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -75,7 +76,9 @@ def test_the_shipped_specs_and_scenarios():
         "g1_inplace",
         "g1_v03",
         "g1_v05",
+        "t1_inplace",
         "t1_v03",
+        "t1_v05",
         "g1_height_p10",
         "g1_noise40",
         "g1_push_fwd",
@@ -285,9 +288,37 @@ def test_on_the_g1_online_estimation_tracks_the_speed_the_fixed_lip_misses():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["g1_inplace", "g1_v03", "g1_v05", "t1_v03"])
+@pytest.mark.parametrize("name", ["g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05"])
 @pytest.mark.parametrize("method", ["lip", "online", "online_robust", "online_lag", "alip", "capture_point"])
 def test_no_lip_family_controller_falls_in_60_steps(name, method):
     s = load_scenario(f"humanoid/{name}")
     log = simulate([s] * 3, method, seeds=[0, 1, 2])
     assert not log.fallen.any(), (name, method, log.fall_step)
+
+
+# ---------------------------------------------------------------- a model footplace does not ship
+
+APOLLO = Path(__file__).resolve().parent.parent / "examples" / "your_robot" / "apollo_walk.toml"
+
+
+def test_the_your_robot_guides_spec_compiles_from_its_own_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the scenario finds its spec beside itself, not in the current folder
+    s = load_scenario(str(APOLLO))
+    assert s.humanoid.name == "apollo" and s.humanoid.model == "apptronik_apollo"
+    robot = HumanoidRobot(s.humanoid)
+    model = robot.model
+    assert model.opt.timestep == 0.002  # the spec's, not the model's 5 ms
+    assert 80 < float(model.body_mass.sum()) < 82
+    assert robot.spec is s.humanoid
+
+
+@pytest.mark.slow
+def test_on_apollo_the_fixed_lip_walks_at_a_third_of_the_target_and_online_robust_tracks_it():
+    s = load_scenario(str(APOLLO))
+    errors = {}
+    for method in ("lip", "online_robust"):
+        log = simulate([s], method, seeds=[0])
+        assert not log.fallen[0], method
+        errors[method] = float(np.abs(log.velocity_final[-10:, 0, 0] - 0.3).mean())
+    assert errors["lip"] > 0.15  # measured 0.198: 0.10 m/s (docs/your-robot.md)
+    assert errors["online_robust"] < 0.01  # measured 0.001
