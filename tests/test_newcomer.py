@@ -74,3 +74,13 @@ def test_a_3d_log_carries_its_step_width_for_evaluate():
     metrics = evaluate(log)  # no step_width= needed
     assert np.isfinite(metrics.step_width_error).all()
     np.testing.assert_array_equal(metrics.step_width_error, evaluate(log, step_width=[0.2]).step_width_error)
+
+
+def test_the_guides_plugin_learns_a_lateral_bias_per_stance_side(monkeypatch):
+    """own-controller.md "errors that alternate": one offset chased the flipping sign (0.271 m/s)."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples" / "plugin"))
+    s = load_scenario("3d/case4")
+    lateral = {}
+    for method in ("lip", "footplace_offset_lip:OffsetLipPolicy"):
+        lateral[method] = evaluate(simulate([s], method, seeds=[0])).sse_true_y
+    assert lateral["footplace_offset_lip:OffsetLipPolicy"] < 0.5 * lateral["lip"]  # measured 0.0595 vs 0.212

@@ -6,7 +6,11 @@ every completed step as an exponential average of what the model missed,
 
     o ← o + r (x̃̇_f − α0_1 x̃_0 − α0_2 x̃̇_0),     0 < r ≤ 1,
 
-and places the foot by eq. (9) from x̂̇_f + o. It is the online policy's α3
+and places the foot by eq. (9) from x̂̇_f + o. In 3D it learns one offset per
+stance side on the lateral axis: the axis is mirrored by the stance side, so
+a constant lateral error in the world (a COM reading bias) alternates in
+sign from step to step, and one averaged offset would chase it (learned per
+side, it is constant again). It is the online policy's α3
 alone, without its Tikhonov estimate of α1, α2 and β. On the paper's cases
 it cuts the fixed LIP model's true steady-state error about threefold
 (Case 2: 0.088 → 0.028 m/s; Case 4: 0.30 → 0.088 m/s) but stays far from
@@ -54,22 +58,32 @@ class OffsetLipPolicy(Policy):
     Options = OffsetLipOptions
 
     def setup(self) -> None:
-        self._offset = np.zeros(self.batch)  # o per folded entry [m/s], (n·d,)
+        # o per folded entry and stance side [m/s], (n·d, 2): column 1 while the left foot is in
+        # stance on the lateral axis, column 0 otherwise (the right foot; every sagittal entry)
+        self._offset = np.zeros((self.batch, 2))
+        self._rows = np.arange(self.batch)
 
     def forget(self) -> None:
         self._offset[:] = 0.0
 
+    def _column(self, side):
+        """The offset's column for the stance sides s_n ``(n·d,)`` (0 on the sagittal axis)."""
+        return (np.asarray(side) > 0).astype(int)
+
     def learn(self, record, valid) -> None:
         predicted = self._alpha0[:, 0] * record.com_rel_stance + self._alpha0[:, 1] * record.velocity_initial
         rate = self.options.rate if valid is None else np.where(valid, self.options.rate, 0.0)
-        self._offset += rate * (record.velocity_final - predicted - self._offset)
+        column = self._column(record.stance_side)
+        offset = self._offset[self._rows, column]
+        self._offset[self._rows, column] = offset + rate * (record.velocity_final - predicted - offset)
 
     def place(self, x0, v0, vd):
-        v_end = self.next_start(self._alpha0[:, 0] * x0 + self._alpha0[:, 1] * v0 + self._offset)
+        offset = self._offset[self._rows, self._column(self.plan_side)]
+        v_end = self.next_start(self._alpha0[:, 0] * x0 + self._alpha0[:, 1] * v0 + offset)
         return self._beta0[:, 0] * v_end + self._beta0[:, 1] * vd
 
     def current_alpha(self):
-        """α0 with α3 = o: the offset shows where the online policy reports its α3."""
+        """α0 with α3 = o of the last plan's side: where the online policy reports its α3."""
         alpha = self._alpha0.copy()
-        alpha[:, 2] = self._offset
+        alpha[:, 2] = self._offset[self._rows, self._column(self.plan_side)]
         return alpha
