@@ -14,10 +14,13 @@ nav:
   - Walking in 3D: 3d.md
   - Realistic noise: noise.md
   - The MuJoCo biped: mujoco.md
+  - Humanoids (G1, T1): humanoids.md
+  - Your own humanoid: your-robot.md
   - Reliability: reliability.md
   - Benchmark: benchmark.md
   - Controllers: controllers.md
   - Write your own controller: own-controller.md
+  - Your own simulator and robot loop: your-simulator.md
   - Performance: performance.md
   - Assumptions: assumptions.md
   - API reference:
