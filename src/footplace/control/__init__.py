@@ -1,6 +1,7 @@
 """Control: foot-placement policies behind one interface (layer 3)."""
 
 from footplace._validate import DEFAULT_LIMITS, ResourceLimits
+from footplace.control.adaptive import AdaptiveOptions, AdaptivePolicy
 from footplace.control.alip import AlipPolicy
 from footplace.control.base import HOOK_NAMES, NoOptions, Policy, StepRecord, Touchdown, check_measurement
 from footplace.control.capture_point import CapturePointPolicy
@@ -21,6 +22,7 @@ __all__ = [
     "POLICIES",
     "SAME_AS_LIP",
     "ResourceLimits",
+    "AdaptivePolicy",
     "AlipPolicy",
     "CapturePointPolicy",
     "HlipPolicy",
@@ -42,6 +44,7 @@ __all__ = [
     "VelocityMapOptions",
     "RlsOptions",
     "RobustOptions",
+    "AdaptiveOptions",
     "RaibertOptions",
     "HlipOptions",
     "IntegralOptions",

@@ -173,7 +173,16 @@ class OnlineEstimationPolicy(Policy):
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        theta = self.estimator.theta
+        return self.place_with(self.estimator.theta, x0, v0, vd)
+
+    def place_with(
+        self,
+        theta: NDArray[np.float64],
+        x0: NDArray[np.float64],
+        v0: NDArray[np.float64],
+        vd: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Eq. (18) then eq. (23) with the coefficients ``theta`` ``(n·d, 2, F)``, stage axis [α, β]."""
         alpha, beta = theta[:, _ALPHA], theta[:, _BETA]
         v_end = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
         if self.features == 4:  # s_n for step n, s_{n+1} = −s_n for the step being placed

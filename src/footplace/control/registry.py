@@ -24,6 +24,7 @@ import inspect
 from typing import Any
 
 from footplace._plugins import entry_point_table, fingerprint, import_path, load_entry_point
+from footplace.control.adaptive import AdaptivePolicy
 from footplace.control.alip import AlipPolicy
 from footplace.control.base import Policy
 from footplace.control.capture_point import CapturePointPolicy
@@ -63,6 +64,7 @@ POLICIES: dict[str, type[Policy]] = {
     OnlineLagPolicy.name: OnlineLagPolicy,
     OnlineRobustPolicy.name: OnlineRobustPolicy,
     AlipPolicy.name: AlipPolicy,
+    AdaptivePolicy.name: AdaptivePolicy,
 }
 """The built-in controllers by name, in the order ``footplace controllers`` lists them."""
 

@@ -74,6 +74,7 @@ _BUILTIN = {
     "online_lag": ControllerStyle(_C["bluish_green"], ">", "--"),
     "online_robust": ControllerStyle(_C["blue"], "*", ":"),  # ≈ online_lag: dotted, another marker
     "alip": ControllerStyle(_C["orange"], "p", "-"),
+    "adaptive": ControllerStyle(_C["black"], "8", "--"),
 }
 _PLUGIN_COLORS = [c for name, c in _C.items() if name != "yellow"]
 _PLUGIN_MARKERS = ("p", "d", "H", "8", "1", "2", "3", "4")

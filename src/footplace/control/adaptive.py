@@ -1,0 +1,183 @@
+"""One controller for every condition: the learned maps, trusted as far as they predict better.
+
+The online estimators (Sec. III) win by 20–100x where the LIP model is
+wrong (a COM bias, a wrong COM height, a filter's lag) and lose where it is
+right: there every coefficient they learn is fitted noise, and the placement
+inherits it. This policy learns as :class:`OnlineRobustPolicy` does
+(forgetting, the filter-lag target, the push gate) and then decides, from
+the data, how far to move from the LIP prior θ0 towards the learned θ̂, per
+stage and per walker: it places with
+
+    θ_w = θ0 + w (θ̂ − θ0),   0 ≤ w ≤ 1,
+
+w chosen by how well each model *predicted* the records it had not yet
+seen (a forecast combination; Bates and Granger 1969).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplace._validate import positive_number
+from footplace.control.base import StepRecord
+from footplace.control.robust import OnlineRobustPolicy, RobustOptions
+from footplace.errors import ConfigError
+
+__all__ = ["AdaptiveOptions", "AdaptivePolicy", "blend_weight"]
+
+
+@dataclass(frozen=True)
+class AdaptiveOptions(RobustOptions):
+    """Options of :class:`AdaptivePolicy`: :class:`RobustOptions` plus the blend.
+
+    Attributes:
+        blend_forgetting: λ_w per step of the evidence sums, 0 < λ_w ≤ 1
+            (default 0.8: a memory of 5 steps, the estimator's).
+        blend_prior: κ, pseudo-evidence for the learned model [(m/s)²]
+            (default 1e-6, a disagreement of 1 mm/s): where the two models
+            differ by less than √κ per step the learned one is used, since
+            they place the foot alike.
+    """
+
+    blend_forgetting: float = 0.8
+    blend_prior: float = 1e-6
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        forgetting = positive_number("policy.blend_forgetting", self.blend_forgetting)
+        if forgetting > 1:
+            raise ConfigError("policy.blend_forgetting", self.blend_forgetting, "must be <= 1")
+        object.__setattr__(self, "blend_forgetting", forgetting)
+        object.__setattr__(self, "blend_prior", positive_number("policy.blend_prior", self.blend_prior))
+
+
+def blend_weight(
+    prior_residual: NDArray[np.float64], difference: NDArray[np.float64], forgetting: float, prior: float
+) -> NDArray[np.float64]:
+    """The weight w minimising the discounted squared prediction error of the blend [–].
+
+    Given, for records i = 1..m (oldest first), the prior model's residual
+    r0_i = y_i − x_i θ0 and the difference d_i = x_i (θ̂_i − θ0) of the
+    learned model's prediction from the prior's (θ̂_i estimated *before*
+    record i), the blend's residual is r0_i − w d_i, and
+
+        w = clip((Σ λ^{m−i} r0_i d_i + κ) / (Σ λ^{m−i} d_i² + κ), 0, 1),
+
+    the minimiser of Σ λ^{m−i} (r0_i − w d_i)² + κ (1 − w)², clipped to
+    [0, 1]. This is the closed form the policy's recursive sums compute.
+
+    Args:
+        prior_residual: r0, ``(..., m)`` [m/s].
+        difference: d, ``(..., m)`` [m/s].
+        forgetting: λ.
+        prior: κ [(m/s)²].
+    """
+    r0 = np.asarray(prior_residual, dtype=float)
+    d = np.asarray(difference, dtype=float)
+    discount = forgetting ** np.arange(r0.shape[-1] - 1, -1, -1.0)
+    numerator = np.sum(discount * r0 * d, axis=-1) + prior
+    denominator = np.sum(discount * d * d, axis=-1) + prior
+    return np.clip(numerator / denominator, 0.0, 1.0)
+
+
+class AdaptivePolicy(OnlineRobustPolicy):
+    """:class:`OnlineRobustPolicy` blended with the LIP prior by its predictive evidence.
+
+    Per stage s ∈ {α, β} and folded entry, before a record enters the
+    windows, the policy forms on it the residual of the prior model and the
+    difference of the learned model's prediction from the prior's, both
+    under the estimate of the *previous* touchdown, so that neither model
+    has seen the record (expressed as an end-of-step velocity error [m/s],
+    the β stage divided by |β0_2| = T_c csch τ_s as in the robust gate):
+
+        r0 = y − x θ0          (α: eq. (18) with α0; β: eq. (20) with β0)
+        d  = x (θ̂ − θ0)
+
+    so that the learned model's residual is r0 − d and a blend's is
+    r0 − w d. The evidence sums, over accepted records (the gate's outliers
+    and missing records leave them unchanged),
+
+        S_rd ← λ_w S_rd + r0 d,   S_dd ← λ_w S_dd + d²,
+
+    give w = clip((S_rd + κ) / (S_dd + κ), 0, 1) (:func:`blend_weight`), and
+    the policy plans eqs. (18) and (23) with θ_w = θ0 + w (θ̂ − θ0).
+
+    What w measures. If the LIP is right, r0 is noise that θ̂ (estimated on
+    earlier records) cannot predict: E[r0 d] ≈ 0 and w → 0, the fixed LIP
+    law, which does not turn sensor noise into coefficient noise. If the
+    LIP is wrong by a bias b that θ̂ has learned, r0 ≈ b + e, d ≈ b:
+    w → 1, the learned law. A half-learned change gives 0 < w < 1 only as
+    long as the learned model over- or undershoots. w is the least-squares
+    combination weight of the two forecasts (Bates and Granger 1969), with
+    κ a pseudo-record at w = 1 that decides while the two models agree to
+    within √κ (then the choice does not matter); the policy starts at w = 1
+    (no evidence: the parent's behaviour) and λ_w forgets old evidence so
+    that a change of the robot is followed.
+
+    The estimator, its lag-aware target g ẋ_d and the gate are the
+    parent's, unchanged; the gate's rejected records (a push) count as
+    missing here too. :attr:`alpha` and :attr:`beta` report θ_w, the
+    coefficients that place the foot.
+
+    Options: :class:`AdaptiveOptions`; the robot's filter τ_f from its
+    knowledge, as for ``online_lag`` (told to every controller alike).
+
+    Attributes:
+        weight: w per folded entry and stage [α, β], ``(n·d, 2)``.
+    """
+
+    name = "adaptive"
+    lip_fallback = True  # a built-in: an overflowed estimate falls back to the fixed LIP law
+    Options = AdaptiveOptions
+
+    def setup(self) -> None:
+        super().setup()
+        o = self.options
+        self.blend_forgetting, self.blend_prior = o.blend_forgetting, o.blend_prior
+        self._evidence = np.zeros((self.batch, 2, 2))  # [S_rd, S_dd] per stage [(m/s)²]
+        self.weight = np.ones((self.batch, 2))
+
+    def forget(self) -> None:
+        super().forget()
+        self._evidence[...] = 0.0
+        self.weight[...] = 1.0
+
+    def blended_theta(self) -> NDArray[np.float64]:
+        """θ_w = θ0 + w (θ̂ − θ0), ``(n·d, 2, F)``."""
+        prior = self.estimator.prior
+        return prior + self.weight[..., None] * (self.estimator.theta - prior)
+
+    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
+        present = np.ones(self.batch, dtype=bool) if valid is None else valid
+        rows, targets = self.regression_rows(record)  # scratch: used before the parent's learn
+        prior, theta = self.estimator.prior, self.estimator.theta
+        with np.errstate(invalid="ignore", over="ignore"):  # a missing entry may hold anything
+            r0 = (targets - np.sum(rows * prior, axis=-1)) / self._per_velocity  # (n·d, 2)
+            d = np.sum(rows * (theta - prior), axis=-1) / self._per_velocity
+        super().learn(record, valid)
+        accepted = present & ~self.rejected
+        if not accepted.any():
+            return
+        lam = self.blend_forgetting
+        with np.errstate(invalid="ignore", over="ignore"):
+            sums = np.stack(
+                [lam * self._evidence[..., 0] + r0 * d, lam * self._evidence[..., 1] + d * d], axis=-1
+            )
+        accepted &= np.isfinite(sums).all(axis=(1, 2))  # an absurd record is no evidence
+        np.copyto(self._evidence, sums, where=accepted[:, None, None])
+        s_rd, s_dd = self._evidence[..., 0], self._evidence[..., 1]
+        self.weight = np.clip((s_rd + self.blend_prior) / (s_dd + self.blend_prior), 0.0, 1.0)
+
+    def current_alpha(self) -> NDArray[np.float64]:
+        return self.blended_theta()[:, 0, :3]
+
+    def current_beta(self) -> NDArray[np.float64]:
+        return self.blended_theta()[:, 1, :3]
+
+    def place(
+        self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        return self.place_with(self.blended_theta(), x0, v0, self.target_gain * vd)
