@@ -301,7 +301,7 @@ def test_a_png_run_leaves_no_svg_figure_of_an_earlier_run(tmp_path):
     (out / "error_vs_lag.svg").write_text("a figure this selection no longer draws")
     bench(out, "--format", "png")
     figures = sorted(p.name for p in out.iterdir() if p.suffix in (".png", ".svg", ".pdf"))
-    assert figures == ["heatmap_true_error.png"]
+    assert figures == ["heatmap_regret.png", "heatmap_true_error.png"]
 
 
 # -- nothing half-written ----------------------------------------------------

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from footplace.control import SAME_AS_LIP
 from footplace.plots.style import DPI, FORMATS, controller_style, figure_context
 
-__all__ = ["FLOOR", "figure_heatmap", "figure_sweep", "heatmap_order", "write_plots"]
+__all__ = ["FLOOR", "figure_heatmap", "figure_regret", "figure_sweep", "heatmap_order", "write_plots"]
 
 FLOOR = 1e-6
 """Smallest error drawn on the log scales [m/s]; smaller ones (exact cases) are clipped to it."""
@@ -190,10 +190,72 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
     return fig
 
 
-def write_plots(summary, out_dir, scenarios, controllers, *, save=None, fmt: str = "png") -> list[Path]:
+REGRET_CAP = 100.0
+"""Regrets above this share the darkest colour of the regret heat map (their labels stay exact)."""
+
+
+def _regret_label(v: float) -> str:
+    """1.28, 12, 4e4: two decimals near the 1.25x line, fewer where only the size matters."""
+    if math.isnan(v):
+        return "–"
+    if math.isinf(v):
+        return "∞"
+    return f"{v:.2f}" if v < 10 else f"{v:.0f}" if v < 1000 else f"{v:.0e}".replace("e+0", "e")
+
+
+def figure_regret(ratios) -> Figure:
+    """Controllers × cells heat map of the regret ρ (:mod:`footplace.benchmark.regret`; log colours).
+
+    Args:
+        ratios: ``(cells × controllers)`` DataFrame of ρ (NaN: unscored cell), the
+            controllers in the order of the rows, top first.
+    """
+    from footplace.benchmark.regret import TOLERANCE
+
+    controllers = list(ratios.columns)
+    cells = list(ratios.index)
+    values = ratios.reindex(columns=controllers).to_numpy(dtype=float).T  # (controllers, cells)
+    finite = values[np.isfinite(values)]
+    vmax = min(max(float(finite.max()) if finite.size else 10.0, 10.0), REGRET_CAP)
+    shown = np.where(np.isfinite(values), np.clip(values, 1.0, vmax), np.nan)
+    width = max(7.0, 0.56 * len(cells) + 3.5)
+    height = max(3.0, 0.42 * len(controllers) + 2.8)
+    with figure_context():
+        fig = Figure(figsize=(width, height), layout="constrained")
+        ax = fig.subplots()
+        ax.grid(False)
+        ax.set_facecolor("0.25")  # ρ = ∞ (the median seed fell) and unscored cells
+        image = ax.imshow(
+            np.ma.masked_invalid(shown), aspect="auto", cmap="magma_r", norm=LogNorm(vmin=1.0, vmax=vmax)
+        )
+        for i in range(values.shape[0]):
+            for j in range(values.shape[1]):
+                v = values[i, j]
+                label = _regret_label(v)
+                dark = not np.isfinite(v) or v > math.sqrt(vmax)
+                ax.text(j, i, label, ha="center", va="center", fontsize=7.5,
+                        fontweight="bold" if v <= TOLERANCE else "normal",
+                        color="white" if dark else "black")  # fmt: skip
+        ax.set_xticks(range(len(cells)), [c.removeprefix("grid/") for c in cells], rotation=90)
+        labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]
+        ax.set_yticks(range(len(controllers)), labels)
+        ax.set_ylabel("controller (smallest worst regret on top)")
+        ax.set_title(
+            f"regret: score / best score in the cell (bold: within {TOLERANCE:g}x; ∞: the median seed fell "
+            "or never recovered)"
+        )
+        fig.colorbar(image, ax=ax, label="regret ρ [–]", shrink=0.9)
+    return fig
+
+
+def write_plots(
+    summary, out_dir, scenarios, controllers, *, save=None, fmt: str = "png", regret=None
+) -> list[Path]:
     """Write the benchmark's plots into ``out_dir``; returns their paths.
 
     Args:
+        regret: the ratios of the regret heat map (:func:`figure_regret`), drawn
+            when there are two scenarios or more.
         save: ``(figure, path)`` → None, the writer (default ``figure.savefig``);
             the caller passes an atomic one.
         fmt: ``"png"``, ``"svg"`` or ``"pdf"`` (the files' ending).
@@ -213,6 +275,9 @@ def write_plots(summary, out_dir, scenarios, controllers, *, save=None, fmt: str
             summary, "noise", xlabel="noise SNR [dB] (more noise →)", invert_x=True
         ),
         "heatmap_true_error": lambda: figure_heatmap(summary, scenarios, controllers),
+        "heatmap_regret": lambda: (
+            figure_regret(regret) if regret is not None and len(regret.index) >= 2 else None
+        ),
     }
     written = []
     for name, make in figures.items():

@@ -27,7 +27,7 @@ from footplace.plots.style import FORMATS
 
 __all__ = ["FIGURES", "OUTPUTS", "OutLock", "publish"]
 
-FIGURES = ("error_vs_lag", "error_vs_noise", "heatmap_true_error")
+FIGURES = ("error_vs_lag", "error_vs_noise", "heatmap_true_error", "heatmap_regret")
 """The benchmark's figures, each written as ``NAME.png``, ``.svg`` or ``.pdf`` (``--format``)."""
 
 OUTPUTS = (
@@ -35,6 +35,8 @@ OUTPUTS = (
     "results.csv",
     "summary.csv",
     "leaderboard.md",
+    "regret.md",
+    "regret.csv",
     *(f"{name}.{fmt}" for name in FIGURES for fmt in FORMATS),
     "run.json",
 )

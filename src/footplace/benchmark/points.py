@@ -238,7 +238,7 @@ def load_points_file(path) -> list[ScenarioPoint]:
     return [ScenarioPoint(Scenario.from_dict(data, source=str(path)))]
 
 
-DEFAULT_EXCLUDED = ("mujoco/", "humanoid/")
+DEFAULT_EXCLUDED = ("mujoco/", "humanoid/", "grid/")
 """Shipped scenarios the default selection leaves out (name them with ``--scenarios``):
 the MuJoCo biped's (~100x a LIP walk per step) and the humanoids' (~1000x)."""
 

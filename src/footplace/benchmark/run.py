@@ -9,7 +9,9 @@ options, the executor), and only then creates the output directory:
     OUT/results.parquet, OUT/results.csv   one row per scenario × controller × seed
     OUT/summary.csv                        median, p90, rates per scenario × controller
     OUT/leaderboard.md                     controllers ranked
+    OUT/regret.md, OUT/regret.csv          each controller's score over the best in every scenario
     OUT/error_vs_lag.png, OUT/error_vs_noise.png, OUT/heatmap_true_error.png (or .svg, .pdf)
+    OUT/heatmap_regret.png                 the regrets (two scenarios or more)
     OUT/run.json                           what ran, where, how long
 
 Before any work every point is checked against the :class:`~footplace.benchmark.checks.Limits`
@@ -56,6 +58,7 @@ from footplace.benchmark.figures import write_plots
 from footplace.benchmark.outdir import OutLock, publish
 from footplace.benchmark.points import select_points
 from footplace.benchmark.progress import Progress, starting
+from footplace.benchmark.regret import regret_board
 from footplace.benchmark.report import leaderboard, summarize, tidy_table
 from footplace.benchmark.tasks import (
     DEFAULT_BATCH_SIZE,
@@ -85,6 +88,7 @@ class BenchmarkResult:
         table: the tidy per-seed table (pandas DataFrame).
         summary: per scenario × controller statistics (DataFrame).
         leaderboard: the markdown leaderboard.
+        regret: the markdown regret leaderboard (:mod:`footplace.benchmark.regret`).
         files: every file written (parts excluded).
         tasks: batch tasks of the sweep.
         computed: tasks run now that succeeded (stored as parts).
@@ -101,6 +105,7 @@ class BenchmarkResult:
     table: object
     summary: object
     leaderboard: str
+    regret: str
     files: tuple[Path, ...]
     tasks: int
     computed: int
@@ -381,6 +386,8 @@ def run_benchmark(
             table = tidy_table([frames[t.key] for t in tasks], names, methods)
             summary = summarize(table)
             board = leaderboard(table, summary)
+            push_cells = [p.name for p in points if _pushed(p.scenario)]
+            regret_text, ratios = regret_board(table, push_cells)
             computed = len(pending) - len(failed)
             elapsed = time.perf_counter() - start
             manifest = {
@@ -408,6 +415,8 @@ def run_benchmark(
                     ("results.csv", lambda p: table.to_csv(p, index=False)),
                     ("summary.csv", lambda p: summary.to_csv(p, index=False)),
                     ("leaderboard.md", lambda p: p.write_text(board)),
+                    ("regret.md", lambda p: p.write_text(regret_text)),
+                    ("regret.csv", lambda p: ratios.rename_axis("scenario").to_csv(p)),
                     ("run.json", lambda p: p.write_text(json.dumps(manifest, indent=2) + "\n")),
                 ],
                 extra=lambda folder: write_plots(
@@ -417,6 +426,7 @@ def run_benchmark(
                     methods,
                     save=lambda fig, path: fig.savefig(path, dpi=DPI, format=fmt),
                     fmt=fmt,
+                    regret=ratios,
                 ),
             )
     except BaseException:
@@ -428,6 +438,7 @@ def run_benchmark(
         table=table,
         summary=summary,
         leaderboard=board,
+        regret=regret_text,
         files=tuple(files),
         tasks=len(tasks),
         computed=computed,
@@ -437,3 +448,8 @@ def run_benchmark(
         executor=executor.description,
         elapsed=elapsed,
     )
+
+
+def _pushed(scenario) -> bool:
+    """Whether ``scenario`` pushes its walkers (a LIP walker's disturbance or a MuJoCo push)."""
+    return scenario.disturbance.push_count > 0 or (scenario.push is not None and scenario.push.count > 0)
