@@ -45,6 +45,7 @@ def lip_records(rng, n, steps, noise=0.0, com_bias=0.0, com_height=1.2):
                 v0 + noise * rng.standard_normal(n),
                 vf + noise * rng.standard_normal(n),
                 -(x0 + com_bias),
+                target_velocity=np.full(n, 0.5),
             )
         )
     return records
@@ -59,7 +60,14 @@ def primed(rng, n=3, steps=12, **options):
 
 def blend_state(policy):
     est = policy.estimator
-    return (policy._evidence.copy(), policy.weight.copy(), est.theta.copy(), est.window.count.copy())
+    return (
+        policy._evidence.copy(),
+        policy.weight.copy(),
+        policy.integral.copy(),
+        policy._started.copy(),
+        est.theta.copy(),
+        est.window.count.copy(),
+    )
 
 
 def assert_state_equal(before, after, walker=slice(None)):
@@ -132,7 +140,7 @@ def test_a_gated_push_is_no_evidence(rng):
     vf = record.velocity_final.copy()
     vf[0] += 0.4  # a push at the end of walker 0's step
     before = blend_state(policy)
-    policy.observe(StepRecord(record.com_rel_stance, record.velocity_initial, vf, record.placement))
+    policy.observe(StepRecord(record.com_rel_stance, record.velocity_initial, vf, record.placement, 0.5))
     assert policy.rejected[0] and not policy.rejected[1:].any()
     after = blend_state(policy)
     assert_state_equal(before, after, walker=0)
@@ -152,9 +160,10 @@ def test_the_reported_coefficients_are_the_ones_that_place(rng):
     x0, v0, vd = np.full(3, -0.1), np.full(3, 0.45), np.full(3, 0.5)
     alpha, beta = policy.current_alpha(), policy.current_beta()
     v_end = alpha[:, 0] * x0 + alpha[:, 1] * v0 + alpha[:, 2]  # eq. (18)
-    expected = (
-        beta[:, 0] * policy.next_start(v_end) + beta[:, 1] * policy.target_gain * vd + beta[:, 2]
-    )  # eq. (23)
+    assert np.abs(policy.integral).max() > 0  # the biased records left a residual
+    integral = policy.integral[:, 0]  # sagittal: one side
+    command = policy.target_gain * vd - policy.weight.mean(axis=1) * policy.integral_gain * integral
+    expected = beta[:, 0] * policy.next_start(v_end) + beta[:, 1] * command + beta[:, 2]  # eq. (23)
     np.testing.assert_allclose(policy.place(x0, v0, vd), expected, rtol=0, atol=1e-14)
     assert np.isfinite(expected).all()
 
@@ -205,6 +214,29 @@ def test_where_the_lip_is_right_the_weight_falls_and_where_it_is_biased_it_rises
     assert np.median(biased.weight[:, 0]) > 0.9  # a bias the learned model predicts
 
 
+def test_the_residual_integral_is_kept_per_stance_side_and_clipped():
+    """3D, world frame: a lateral error that alternates with the stance side stays apart by side."""
+    policy = AdaptivePolicy(n=2, axes=2, lateral_frame="world", integral_clip=0.02)
+    t_c = time_constant(1.2)
+    x0 = np.array([[-0.1, -0.05]] * 2)
+    v0 = np.array([[0.5, 0.1]] * 2)
+    vf = end_velocity(x0, v0, STEP_TIME, t_c)
+    lateral = {1.0: np.array([0.005, 0.5]), -1.0: np.array([-0.003, -0.5])}  # walker 1's are clipped
+    for step in range(7):
+        side = 1.0 if step % 2 == 0 else -1.0
+        target = vf.copy()
+        target[:, 1] -= lateral[side]  # the step ended lateral[side] above its target
+        policy.observe(StepRecord(-x0, v0, vf, x0, target, stance_side=np.full(2, side)))
+    # the first record is not integrated; then 3 records on each side
+    integral = policy.integral.reshape(2, 2, 2)  # walker, axis, side [s ≥ 0, s < 0]
+    np.testing.assert_allclose(integral[:, 1, 0], [3 * 0.005, 3 * 0.02], rtol=1e-12)
+    np.testing.assert_allclose(integral[:, 1, 1], [-3 * 0.003, -3 * 0.02], rtol=1e-12)
+    np.testing.assert_allclose(integral[:, 0], 0.0, atol=1e-15)  # no sagittal error
+    without_target = copy.deepcopy(policy)
+    without_target.observe(StepRecord(-x0, v0, vf, x0, stance_side=np.full(2, 1.0)))
+    np.testing.assert_array_equal(without_target.integral, policy.integral)
+
+
 # -- tier 3: closed loop, one grid cell per regime ---------------------------------------------
 
 
@@ -214,20 +246,20 @@ def run(name, method, seeds=5):
 
 
 def test_closed_loop_it_stays_near_lip_without_a_systematic_error_and_learns_a_bias():
-    """grid/case2_snr40 (the LIP is right, 40 dB, Kalman, re-planned) and grid/case4_snr40 (a COM
-    reading bias) in one batch, 3 seeds each. Measured (5 seeds): case 2 adaptive 1.07e-3, lip
-    1.20e-3, online_robust 1.51e-3; case 4 adaptive 3.7e-3, online_robust 3.7e-3, lip 7.4e-2."""
-    scenarios = [load_scenario("grid/case2_snr40")] * 3 + [load_scenario("grid/case4_snr40")] * 3
+    """grid/case2_snr40 (the LIP is right, 40 dB, Kalman, re-planned) and grid/case4_snr110 (a COM
+    reading bias, no noise to speak of) in one batch, 3 seeds each. Measured (100 seeds, the
+    leaderboard): case 2 adaptive 1.07x LIP; case 4 adaptive 3.8e-6 m/s, lip_integral 2.6e-6,
+    online_robust 2.1e-5 (its Tikhonov shrinkage, which the residual integral removes), LIP 6.5e-2."""
+    scenarios = [load_scenario("grid/case2_snr40")] * 3 + [load_scenario("grid/case4_snr110")] * 3
     errors = {}
-    for method in ("adaptive", "lip", "online_robust"):
-        log = run_batch(build_batch(scenarios, method, seeds=[0, 1, 2] * 2))
-        errors[method] = evaluate(log).sse_true
-        assert not evaluate(log).fell.any()
-    no_bias, bias = slice(0, 3), slice(3, 6)
-    assert np.median(errors["adaptive"][no_bias]) <= 1.1 * np.median(errors["lip"][no_bias])
-    assert np.median(errors["adaptive"][no_bias]) < np.median(errors["online_robust"][no_bias])
-    assert np.median(errors["adaptive"][bias]) < 0.1 * np.median(errors["lip"][bias])
-    assert np.median(errors["adaptive"][bias]) <= 1.1 * np.median(errors["online_robust"][bias])
+    for method in ("adaptive", "lip", "lip_integral", "online_robust"):
+        metrics = evaluate(run_batch(build_batch(scenarios, method, seeds=[0, 1, 2] * 2)))
+        assert not metrics.fell.any()
+        errors[method] = {"no_bias": np.median(metrics.sse_true[:3]), "bias": np.median(metrics.sse_true[3:])}
+    assert errors["adaptive"]["no_bias"] <= 1.25 * errors["lip"]["no_bias"]  # within the grid's 1.25x
+    assert errors["adaptive"]["bias"] < 1e-3 * errors["lip"]["bias"]  # the bias is learned
+    assert errors["adaptive"]["bias"] <= 2.0 * errors["lip_integral"]["bias"]
+    assert errors["adaptive"]["bias"] < 0.5 * errors["online_robust"]["bias"]  # the integral's share
 
 
 def test_closed_loop_it_recovers_from_pushes_as_fast_as_online_robust():

@@ -40,10 +40,18 @@ class AdaptiveOptions(RobustOptions):
             (default 1e-6, a disagreement of 1 mm/s): where the two models
             differ by less than √κ per step the learned one is used, since
             they place the foot alike.
+        integral_gain: k_I of the residual integral, per step [–] (default
+            0.25, the critically damped gain of the one-step-delayed loop,
+            as for ``lip_integral``), 0 < k_I < 1.
+        integral_clip: e_max, the largest error one record adds to the
+            integral [m/s] (default 0.01, the recovery tolerance: a larger
+            error is a transient for the estimator, not a residual).
     """
 
     blend_forgetting: float = 0.8
     blend_prior: float = 1e-6
+    integral_gain: float = 0.25
+    integral_clip: float = 0.01
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -52,6 +60,11 @@ class AdaptiveOptions(RobustOptions):
             raise ConfigError("policy.blend_forgetting", self.blend_forgetting, "must be <= 1")
         object.__setattr__(self, "blend_forgetting", forgetting)
         object.__setattr__(self, "blend_prior", positive_number("policy.blend_prior", self.blend_prior))
+        gain = positive_number("policy.integral_gain", self.integral_gain)
+        if gain >= 1:
+            raise ConfigError("policy.integral_gain", self.integral_gain, "must be < 1 (unstable)")
+        object.__setattr__(self, "integral_gain", gain)
+        object.__setattr__(self, "integral_clip", positive_number("policy.integral_clip", self.integral_clip))
 
 
 def blend_weight(
@@ -117,6 +130,25 @@ class AdaptivePolicy(OnlineRobustPolicy):
     (no evidence: the parent's behaviour) and λ_w forgets old evidence so
     that a change of the robot is followed.
 
+    The residual integral. The learned θ̂ is a Tikhonov-regularised fit
+    over a forgetting window: shrunk towards θ0, it keeps a small bias
+    where θ0 is wrong (a COM reading offset: ≈ 2e-5 m/s without sensor
+    noise, 8x what an integrator reaches). The policy removes it as
+    ``lip_integral`` does, on the records the estimator accepted: after
+    each such step m with stance side s_m, the error against its planned
+    target, clipped to ±e_max, is summed per stance side (the lateral
+    errors alternate with the side, docs/3d.md),
+
+        I_s ← I_s + clip(x̃̇_f^m − g ẋ_d^m, ±e_max),   s = s_m,
+
+    and the step n+1 (stance side −s_n) is planned for the command
+    g ẋ_d^{n+1} − w̄ k_I I_{−s_n}, w̄ the mean of the entry's two stage
+    weights: the integral corrects the learned law in proportion to its
+    use, so that where the prior is trusted (w → 0, sensor noise) it does
+    not integrate noise into the placement. A record without its target
+    (``StepRecord.target_velocity`` None) and each walker's first record
+    leave the integral unchanged.
+
     The estimator, its lag-aware target g ẋ_d and the gate are the
     parent's, unchanged; the gate's rejected records (a push) count as
     missing here too. :attr:`alpha` and :attr:`beta` report θ_w, the
@@ -127,6 +159,7 @@ class AdaptivePolicy(OnlineRobustPolicy):
 
     Attributes:
         weight: w per folded entry and stage [α, β], ``(n·d, 2)``.
+        integral: I per folded entry and stance side [s ≥ 0, s < 0], ``(n·d, 2)`` [m/s].
     """
 
     name = "adaptive"
@@ -139,11 +172,21 @@ class AdaptivePolicy(OnlineRobustPolicy):
         self.blend_forgetting, self.blend_prior = o.blend_forgetting, o.blend_prior
         self._evidence = np.zeros((self.batch, 2, 2))  # [S_rd, S_dd] per stage [(m/s)²]
         self.weight = np.ones((self.batch, 2))
+        self.integral_gain, self.integral_clip = o.integral_gain, o.integral_clip
+        self.integral = np.zeros((self.batch, 2))  # [m/s]
+        self._started = np.zeros(self.batch, dtype=bool)  # a record of this entry came before
 
     def forget(self) -> None:
         super().forget()
         self._evidence[...] = 0.0
         self.weight[...] = 1.0
+        self.integral[...] = 0.0
+        self._started[...] = False
+
+    @staticmethod
+    def _side_index(side) -> NDArray[np.intp]:
+        """0 for a stance side s ≥ 0 (left, or sagittal), 1 for s < 0."""
+        return (np.asarray(side) < 0).astype(np.intp)
 
     def blended_theta(self) -> NDArray[np.float64]:
         """θ_w = θ0 + w (θ̂ − θ0), ``(n·d, 2, F)``."""
@@ -160,6 +203,7 @@ class AdaptivePolicy(OnlineRobustPolicy):
         super().learn(record, valid)
         accepted = present & ~self.rejected
         if not accepted.any():
+            self._started |= present
             return
         lam = self.blend_forgetting
         with np.errstate(invalid="ignore", over="ignore"):
@@ -170,6 +214,18 @@ class AdaptivePolicy(OnlineRobustPolicy):
         np.copyto(self._evidence, sums, where=accepted[:, None, None])
         s_rd, s_dd = self._evidence[..., 0], self._evidence[..., 1]
         self.weight = np.clip((s_rd + self.blend_prior) / (s_dd + self.blend_prior), 0.0, 1.0)
+        if record.target_velocity is not None:
+            self._integrate(record, accepted)
+        self._started |= present
+
+    def _integrate(self, record: StepRecord, accepted: NDArray[np.bool_]) -> None:
+        with np.errstate(invalid="ignore", over="ignore"):
+            error = record.velocity_final - self.target_gain * record.target_velocity
+        error = np.clip(error, -self.integral_clip, self.integral_clip)
+        side = np.zeros(self.batch) if record.stance_side is None else record.stance_side
+        rows, cols = np.arange(self.batch), self._side_index(np.broadcast_to(side, (self.batch,)))
+        update = accepted & self._started & np.isfinite(error)
+        self.integral[rows[update], cols[update]] += error[update]
 
     def current_alpha(self) -> NDArray[np.float64]:
         return self.blended_theta()[:, 0, :3]
@@ -180,4 +236,7 @@ class AdaptivePolicy(OnlineRobustPolicy):
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        return self.place_with(self.blended_theta(), x0, v0, self.target_gain * vd)
+        next_side = self._side_index(-np.broadcast_to(self.plan_side, (self.batch,)))
+        integral = self.integral[np.arange(self.batch), next_side]
+        correction = self.weight.mean(axis=1) * self.integral_gain * integral  # w̄ k_I I_{−s_n}
+        return self.place_with(self.blended_theta(), x0, v0, self.target_gain * vd - correction)
