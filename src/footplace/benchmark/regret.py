@@ -114,8 +114,8 @@ def _summary_rows(table, ratios):
 def regret_board(table, push_cells=()) -> tuple[str, object]:
     """The markdown regret leaderboard and its ratios ``(cells × controllers)``, columns in rank order.
 
-    Controllers are ordered by worst regret, then geometric mean; the ones
-    that are the LIP law by construction (:data:`~footplace.control.SAME_AS_LIP`)
+    Controllers are ordered by worst regret, then geometric mean, then the
+    cells within 1.25x and the falls; the ones that are the LIP law by construction (:data:`~footplace.control.SAME_AS_LIP`)
     are marked. Below the ranking, every cell's ratios, the best score and
     which controller holds it.
     """
@@ -123,9 +123,10 @@ def regret_board(table, push_cells=()) -> tuple[str, object]:
     ratios = regret_ratios(scores, floors)
     rows = _summary_rows(table, ratios)
 
-    def key(c):
-        worst, geo = rows[c]["worst"], rows[c]["geomean"]
-        return (math.inf if math.isnan(worst) else worst, math.inf if math.isnan(geo) else geo)
+    def key(c):  # worst ρ, then geometric mean, then cells within, then falls; a LIP twin after LIP
+        r = rows[c]
+        worst, geo = (math.inf if math.isnan(r[k]) else r[k] for k in ("worst", "geomean"))
+        return (worst, geo, -r["within"], r["falls"], c in SAME_AS_LIP)
 
     order = sorted(ratios.columns, key=key)
     seeds = sorted(set(table.groupby(["scenario", "controller"]).size()))
