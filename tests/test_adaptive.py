@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from footplace.control import POLICIES, AdaptivePolicy, OnlineRobustPolicy, StepRecord, make_policy
-from footplace.control.adaptive import blend_weight
+from footplace.control.adaptive import blend_weight, combination_weight
 from footplace.errors import ConfigError, MeasurementError
 from footplace.experiments import build_batch, evaluate, load_scenario
 from footplace.experiments.runner import run_batch
@@ -150,7 +150,7 @@ def test_a_gated_push_is_no_evidence(rng):
 def test_reset_returns_to_the_constructed_state(rng):
     fresh = blend_state(AdaptivePolicy(n=3))
     policy = primed(rng)
-    assert not np.array_equal(policy.weight, np.ones((3, 2)))  # it did move
+    assert np.abs(policy._evidence).max() > 0 and np.abs(policy.integral).max() > 0  # it did learn
     policy.reset()
     assert_state_equal(fresh, blend_state(policy))
 
@@ -173,7 +173,7 @@ def test_the_reported_coefficients_are_the_ones_that_place(rng):
 
 @pytest.mark.parametrize("forgetting", [0.5, 0.9, 1.0])
 @pytest.mark.parametrize("prior", [1e-9, 1e-6, 1e-2])
-def test_blend_weight_is_the_clipped_weighted_least_squares_minimiser(rng, forgetting, prior):
+def test_the_combination_weight_is_the_weighted_least_squares_minimiser(rng, forgetting, prior):
     for _ in range(20):
         m = int(rng.integers(1, 12))
         d = rng.normal(0.0, 10 ** rng.uniform(-4, -1), m)
@@ -183,9 +183,14 @@ def test_blend_weight_is_the_clipped_weighted_least_squares_minimiser(rng, forge
         a = np.concatenate([sqrt_weights * d, [np.sqrt(prior)]])[:, None]
         b = np.concatenate([sqrt_weights * r0, [np.sqrt(prior)]])
         w_star = np.linalg.lstsq(a, b, rcond=None)[0][0]
-        assert blend_weight(r0, d, forgetting, prior) == pytest.approx(
-            np.clip(w_star, 0, 1), rel=1e-9, abs=1e-12
-        )
+        assert combination_weight(r0, d, forgetting, prior) == pytest.approx(w_star, rel=1e-9, abs=1e-12)
+        w = blend_weight(r0, d, forgetting, prior)
+        assert w == pytest.approx(np.clip(2 * w_star - 0.5, 0, 1), rel=1e-9, abs=1e-12)
+        # w > 1/2 exactly where the learned model's discounted squared error is the smaller
+        discount = forgetting ** np.arange(m - 1, -1, -1.0)
+        prior_error, learned_error = np.sum(discount * r0**2), np.sum(discount * (r0 - d) ** 2)
+        if abs(prior_error - learned_error) > 1e-9 * prior_error + 4 * prior:
+            assert (w > 0.5) == (learned_error < prior_error)
 
 
 def test_the_policys_recursive_sums_are_the_closed_form_over_its_records(rng):

@@ -26,7 +26,7 @@ from footplace.control.base import StepRecord
 from footplace.control.robust import OnlineRobustPolicy, RobustOptions
 from footplace.errors import ConfigError
 
-__all__ = ["AdaptiveOptions", "AdaptivePolicy", "blend_weight"]
+__all__ = ["AdaptiveOptions", "AdaptivePolicy", "blend_weight", "combination_weight", "trust"]
 
 
 @dataclass(frozen=True)
@@ -44,14 +44,17 @@ class AdaptiveOptions(RobustOptions):
             0.25, the critically damped gain of the one-step-delayed loop,
             as for ``lip_integral``), 0 < k_I < 1.
         integral_clip: e_max, the largest error one record adds to the
-            integral [m/s] (default 0.01, the recovery tolerance: a larger
-            error is a transient for the estimator, not a residual).
+            integral [m/s] (default 5e-4: the shrinkage bias it removes is
+            of order 1e-5 to 1e-3 m/s, while a humanoid's step-to-step
+            scatter of 1-5 cm/s must not drive it: with e_max = 0.01 the
+            integral and the estimator chase each other on the G1, 3.3x
+            the best with a 10 % COM height error against 1.5x).
     """
 
     blend_forgetting: float = 0.8
     blend_prior: float = 1e-6
     integral_gain: float = 0.25
-    integral_clip: float = 0.01
+    integral_clip: float = 5e-4
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -67,20 +70,20 @@ class AdaptiveOptions(RobustOptions):
         object.__setattr__(self, "integral_clip", positive_number("policy.integral_clip", self.integral_clip))
 
 
-def blend_weight(
+def combination_weight(
     prior_residual: NDArray[np.float64], difference: NDArray[np.float64], forgetting: float, prior: float
 ) -> NDArray[np.float64]:
-    """The weight w minimising the discounted squared prediction error of the blend [–].
+    """The least-squares combination weight w* of the two forecasts [–] (Bates and Granger 1969).
 
     Given, for records i = 1..m (oldest first), the prior model's residual
     r0_i = y_i − x_i θ0 and the difference d_i = x_i (θ̂_i − θ0) of the
     learned model's prediction from the prior's (θ̂_i estimated *before*
-    record i), the blend's residual is r0_i − w d_i, and
+    record i), a blend's residual is r0_i − w d_i, and
 
-        w = clip((Σ λ^{m−i} r0_i d_i + κ) / (Σ λ^{m−i} d_i² + κ), 0, 1),
+        w* = (Σ λ^{m−i} r0_i d_i + κ) / (Σ λ^{m−i} d_i² + κ),
 
-    the minimiser of Σ λ^{m−i} (r0_i − w d_i)² + κ (1 − w)², clipped to
-    [0, 1]. This is the closed form the policy's recursive sums compute.
+    the minimiser of Σ λ^{m−i} (r0_i − w d_i)² + κ (1 − w)² (κ: a
+    pseudo-record at w = 1).
 
     Args:
         prior_residual: r0, ``(..., m)`` [m/s].
@@ -93,7 +96,31 @@ def blend_weight(
     discount = forgetting ** np.arange(r0.shape[-1] - 1, -1, -1.0)
     numerator = np.sum(discount * r0 * d, axis=-1) + prior
     denominator = np.sum(discount * d * d, axis=-1) + prior
-    return np.clip(numerator / denominator, 0.0, 1.0)
+    return numerator / denominator
+
+
+def trust(combination: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The weight w = clip(2 w* − 1/2, 0, 1) the policy places with, from w* (:func:`combination_weight`).
+
+    The learned model predicted the records better than the prior exactly
+    where w* > 1/2: the difference of their discounted squared errors is
+    Σ λ (r0² − (r0 − d)²) = 2 S_rd − S_dd = S_dd (2 w* − 1) (κ aside). w*
+    itself is attenuated by the learned model's own estimation noise (with
+    a bias b and coefficient noise of variance σ², E[r0 d] = b² and
+    E[d²] = b² + σ², so w* = b² / (b² + σ²)): on a humanoid's step-to-step
+    scatter it stayed at 0.7-0.9 where the LIP was 11x off, and placing
+    with it kept a fifth of the LIP's bias. The ramp crosses 1/2 where the
+    two models predict equally well, trusts the learned model in full from
+    w* = 3/4 and the prior in full below w* = 1/4.
+    """
+    return np.clip(2.0 * np.asarray(combination, dtype=float) - 0.5, 0.0, 1.0)
+
+
+def blend_weight(
+    prior_residual: NDArray[np.float64], difference: NDArray[np.float64], forgetting: float, prior: float
+) -> NDArray[np.float64]:
+    """w = trust(w*) over a record sequence: the closed form the policy's recursive sums compute [–]."""
+    return trust(combination_weight(prior_residual, difference, forgetting, prior))
 
 
 class AdaptivePolicy(OnlineRobustPolicy):
@@ -115,18 +142,21 @@ class AdaptivePolicy(OnlineRobustPolicy):
 
         S_rd ← λ_w S_rd + r0 d,   S_dd ← λ_w S_dd + d²,
 
-    give w = clip((S_rd + κ) / (S_dd + κ), 0, 1) (:func:`blend_weight`), and
-    the policy plans eqs. (18) and (23) with θ_w = θ0 + w (θ̂ − θ0).
+    give the least-squares combination weight w* = (S_rd + κ) / (S_dd + κ)
+    and the weight w = clip(2 w* − 1/2, 0, 1) (:func:`combination_weight`,
+    :func:`trust`, :func:`blend_weight`), and the policy plans eqs. (18) and
+    (23) with θ_w = θ0 + w (θ̂ − θ0).
 
     What w measures. If the LIP is right, r0 is noise that θ̂ (estimated on
     earlier records) cannot predict: E[r0 d] ≈ 0 and w → 0, the fixed LIP
     law, which does not turn sensor noise into coefficient noise. If the
     LIP is wrong by a bias b that θ̂ has learned, r0 ≈ b + e, d ≈ b:
-    w → 1, the learned law. A half-learned change gives 0 < w < 1 only as
-    long as the learned model over- or undershoots. w is the least-squares
-    combination weight of the two forecasts (Bates and Granger 1969), with
-    κ a pseudo-record at w = 1 that decides while the two models agree to
-    within √κ (then the choice does not matter); the policy starts at w = 1
+    w → 1, the learned law. w* is the least-squares combination weight of
+    the two forecasts (Bates and Granger 1969), with κ a pseudo-record at
+    w = 1 that decides while the two models agree to within √κ (then the
+    choice does not matter); the ramp of :func:`trust` undoes its
+    attenuation by the learned model's estimation noise, crossing 1/2
+    where both predict equally well. The policy starts at w = 1
     (no evidence: the parent's behaviour) and λ_w forgets old evidence so
     that a change of the robot is followed.
 
@@ -213,7 +243,7 @@ class AdaptivePolicy(OnlineRobustPolicy):
         accepted &= np.isfinite(sums).all(axis=(1, 2))  # an absurd record is no evidence
         np.copyto(self._evidence, sums, where=accepted[:, None, None])
         s_rd, s_dd = self._evidence[..., 0], self._evidence[..., 1]
-        self.weight = np.clip((s_rd + self.blend_prior) / (s_dd + self.blend_prior), 0.0, 1.0)
+        self.weight = trust((s_rd + self.blend_prior) / (s_dd + self.blend_prior))
         if record.target_velocity is not None:
             self._integrate(record, accepted)
         self._started |= present
