@@ -219,7 +219,7 @@ def figure_regret(ratios) -> Figure:
     vmax = min(max(float(finite.max()) if finite.size else 10.0, 10.0), REGRET_CAP)
     shown = np.where(np.isfinite(values), np.clip(values, 1.0, vmax), np.nan)
     width = max(7.0, 0.56 * len(cells) + 3.5)
-    height = max(3.0, 0.42 * len(controllers) + 2.8)
+    height = max(3.0, 0.42 * len(controllers) + 3.2)
     with figure_context():
         fig = Figure(figsize=(width, height), layout="constrained")
         ax = fig.subplots()
