@@ -456,12 +456,15 @@ def test_rank_deficient_windows_teach_nothing(method):
     """Every row the same LIP-exact step: nothing to learn, so each plan stays that of an untrained
     policy of the same method (measured: within 5.4e-12 m; 5e-11 allowed), coefficients finite.
 
-    Exception: ``lip_integral`` on the standing/tiny windows, whose steps end at 0 m/s while
-    their target was 0.5 m/s: its integral must act on that error (measured 8.9e-2 m).
+    Exception: the integrators on the standing/tiny windows, whose steps end at 0 m/s while
+    their target was 0.5 m/s: their integral must act on that error (``lip_integral``
+    measured 8.9e-2 m; ``adaptive``, whose residual integral takes at most 5e-4 m/s a step,
+    2.2e-5 m).
     """
+    integrators = {"lip_integral": 0.05, "adaptive": 1e-5}  # the least it must move the foot [m]
     for name, records in rank_deficient_records(2).items():
         policy, untrained = make_policy(method, n=2), make_policy(method, n=2)
-        missed_target = method == "lip_integral" and name in ("standing", "tiny")
+        missed_target = method in integrators and name in ("standing", "tiny")
         for record in records:
             policy.observe(record)
             placement = policy.plan(record.com_rel_stance, record.velocity_final, 0.5)
@@ -469,8 +472,8 @@ def test_rank_deficient_windows_teach_nothing(method):
             if not missed_target:
                 np.testing.assert_allclose(placement, expected, rtol=0, atol=5e-11, err_msg=name)
             assert np.isfinite(policy.alpha).all() and np.isfinite(policy.beta).all(), name
-        if missed_target:
-            assert np.all(placement - expected < -0.05), name  # steps shorter: speed up towards 0.5
+        if missed_target:  # steps shorter: speed up towards 0.5
+            assert np.all(placement - expected < -integrators[method]), name
 
 
 # -- tier 3: closed loop -------------------------------------------------------------------
