@@ -116,8 +116,9 @@ def regret_board(table, push_cells=()) -> tuple[str, object]:
 
     Controllers are ordered by worst regret, then geometric mean, then the
     cells within 1.25x and the falls; the ones that are the LIP law by
-    construction (:data:`~footplace.control.SAME_AS_LIP`) are marked. Below the ranking, every cell's ratios, the best score and
-    which controller holds it.
+    construction (:data:`~footplace.control.SAME_AS_LIP`) are marked. Below
+    the ranking, every cell's ratios, the best score and which controller
+    holds it.
     """
     scores, floors, kinds = cell_scores(table, push_cells)
     ratios = regret_ratios(scores, floors)
