@@ -213,7 +213,8 @@ def test_capture_point_contracts_by_exp_minus_tau_per_step():
     log = walk(policy, heights, (np.zeros_like(vd), np.full_like(vd, 0.3)), vd, 6, 0.5)
     error = log.velocity_final - vd
     ratio = np.exp(-0.5 / time_constant(heights))
-    np.testing.assert_allclose(error[2:], ratio * error[1:-1], rtol=1e-9, atol=1e-14)
+    # atol: roundoff of errors up to 0.08 m/s (2.3e-14 measured with numpy 2.4)
+    np.testing.assert_allclose(error[2:], ratio * error[1:-1], rtol=1e-9, atol=1e-12)
 
 
 def test_capture_point_lateral_offset_is_the_textbook_step_width_offset(rng):

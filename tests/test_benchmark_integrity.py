@@ -405,11 +405,15 @@ def test_ctrl_c_during_a_dask_run_is_one_line_and_exit_130(tmp_path):
 
 @pytest.mark.parametrize("delay", [1.0, 2.0])
 def test_ctrl_c_while_the_local_cluster_starts_is_exit_130(tmp_path, delay):
-    """A Ctrl-C in the seconds a LocalCluster takes to start was swallowed (the run went on, exit 0)."""
+    """A Ctrl-C in the seconds a LocalCluster takes to start was swallowed (the run went on, exit 0).
+
+    The work outlasts the delay (about 40 s uninterrupted) so that on a fast
+    machine the Ctrl-C still lands before the run ends, in the start or just after.
+    """
     out = tmp_path / "out"
     process = _cli(
-        "benchmark", "--scenarios", "case1", "--methods", "lip", "--seeds", "2",
-        "--set", "walker.steps=20", "--workers", "2", "--out", str(out),
+        "benchmark", "--scenarios", "case1", "--methods", "lip", "--seeds", "1000", "--batch-size", "4",
+        "--set", "walker.steps=200", "--workers", "2", "--out", str(out),
         start_new_session=True,
     )  # fmt: skip
     first = process.stderr.readline()  # "benchmark: starting Dask LocalCluster …", printed before it starts
@@ -418,9 +422,9 @@ def test_ctrl_c_while_the_local_cluster_starts_is_exit_130(tmp_path, delay):
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert err.strip().splitlines() == [
-        f"footplace: interrupted; rerun the same command to resume ({out}/parts)"
-    ], err
+    *progress, last = err.strip().splitlines()  # the progress bar, if the run had begun
+    assert last == f"footplace: interrupted; rerun the same command to resume ({out}/parts)", err
+    assert all(line.startswith("benchmark: ") for line in progress), err  # no traceback, no other message
     assert not (out / "run.json").exists()
 
 
