@@ -523,9 +523,12 @@ class Scenario:
         origins = _shared_origins(data)
         try:
             return cls._from_tables(_mujoco_shared_values(data, source), source)
-        except ConfigError as exc:  # a value given once is named where the user gave it
-            if exc.field in origins:
-                raise ConfigError(origins[exc.field], exc.value, exc.reason) from None
+        except ConfigError as exc:  # a value given once is named where the user gave it, also in the reason
+            field, reason = origins.get(exc.field, exc.field), exc.reason
+            for filled, origin in origins.items():
+                reason = reason.replace(f"{filled}=", f"{origin}=")
+            if (field, reason) != (exc.field, exc.reason):
+                raise ConfigError(field, exc.value, reason) from None
             raise
 
     @classmethod
@@ -579,10 +582,19 @@ class Scenario:
         return data
 
     def with_overrides(self, assignments) -> Scenario:
-        """A copy with ``"section.field=value"`` assignments applied (``--set``)."""
+        """A copy with ``"section.field=value"`` assignments applied (``--set``).
+
+        On a MuJoCo scenario a value that another was filled from carries it
+        along (:func:`_release_followers`): ``humanoid.com_height`` moves
+        ``walker.com_height``, which moves ``gait.com_height`` and
+        ``model.com_height``, unless these were set to other values.
+        ``humanoid.robot`` walks that robot's own spec (set first, so the
+        other ``humanoid.*`` assignments change it).
+        """
         data = self.to_dict()
-        for text in assignments:
-            key, value = parse_override(text)
+        parsed = [(*parse_override(text), text) for text in assignments]
+        parsed.sort(key=lambda kvt: kvt[0] != f"{_HUMANOID}.robot")  # stable: the robot first
+        for key, value, text in parsed:
             parts = key.split(".")
             if parts[0] == _BACKEND and len(parts) == 2 and parts[1]:  # a plug-in's option: checked by it
                 data.setdefault(_BACKEND, {})[parts[1]] = value
@@ -602,6 +614,12 @@ class Scenario:
                 target = target[part]
             if key not in _all_keys(self):
                 raise UnknownNameError("key", key, _keys_near(key))
+            _release_followers(data, key)
+            if key == f"{_HUMANOID}.robot":  # another robot: none of the old robot's spec is kept
+                for name in _HUMANOID_FOLLOWERS:
+                    if name.startswith(f"{_HUMANOID}."):
+                        _release_followers(data, name)
+                target.clear()
             target[parts[-1]] = value
         return Scenario.from_dict(data, source="--set")
 
@@ -642,6 +660,28 @@ _HUMANOID_SHARED = (
 )
 """A humanoid scenario's defaults from its robot spec: (section, key, spec field)."""
 
+_BIPED_FOLLOWERS = {
+    "walker.com_height": ("gait.com_height", "model.com_height"),
+    "gait.com_height": ("walker.com_height",),
+    "walker.step_time": ("gait.step_time",),
+    "gait.step_time": ("walker.step_time",),
+    "walker.dt": ("biped.timestep",),
+    "biped.timestep": ("walker.dt",),
+}
+"""The MuJoCo biped's filled values (:func:`_mujoco_shared_values`): a key → the keys it fills."""
+
+_HUMANOID_FOLLOWERS = {
+    "humanoid.com_height": ("walker.com_height",),
+    "humanoid.step_time": ("walker.step_time",),
+    "humanoid.step_width": ("walker.step_width",),
+    "humanoid.timestep": ("walker.dt", "gait.control_period"),
+    "walker.com_height": ("gait.com_height", "model.com_height"),
+    "gait.com_height": ("walker.com_height",),
+    "walker.step_time": ("gait.step_time",),
+    "gait.step_time": ("walker.step_time",),
+}
+"""A humanoid scenario's filled values (:func:`_mujoco_shared_values`): a key → the keys it fills."""
+
 HUMANOID_REACH = 0.5
 """A humanoid scenario's default ``gait.reach`` [m] (the biped's 0.45 m is for its own legs)."""
 
@@ -664,9 +704,45 @@ def _humanoid_from_table(table, source: str = "<dict>") -> HumanoidSpec:
         raise ConfigError(
             "humanoid.robot", robot, "must be a shipped robot name (g1, t1) or a spec file path"
         )
+    given = robot
     if robot.endswith(".toml") and not Path(robot).is_absolute() and source not in ("<dict>", "--set"):
         robot = str(Path(source).parent / robot)
-    return load_humanoid_spec(robot, overrides=table)
+    try:
+        return load_humanoid_spec(robot, overrides=table)
+    except ScenarioError as exc:  # the spec file cannot be read or parsed: the field that named it
+        raise ConfigError("humanoid.robot", given, str(exc)) from None
+
+
+def _release_followers(data: dict, key: str) -> None:
+    """Before ``data[key]`` changes (``--set``): drop the values filled from it, so they are filled again.
+
+    A scenario's mapping (:meth:`Scenario.to_dict`) holds the filled values
+    as if they had been given; those still equal to ``key``'s value (and the
+    values filled from them in turn) are taken for filled and removed, so
+    that :func:`_mujoco_shared_values` fills them from the new value and an
+    error in one of them names ``key`` (:func:`_shared_origins`). A value set
+    to something else stays. Other backends' mappings are not touched.
+    """
+    walker = data.get("walker")
+    if not isinstance(walker, dict) or walker.get("backend") != "mujoco":
+        return
+    followers = _HUMANOID_FOLLOWERS if _HUMANOID in data else _BIPED_FOLLOWERS
+    section, _, name = key.partition(".")
+    table = data.get(section)
+    if key not in followers or not isinstance(table, dict) or name not in table:
+        return
+    stack, seen = [(key, table[name])], {key}
+    while stack:
+        source, value = stack.pop()
+        for follower in followers.get(source, ()):
+            section, _, name = follower.partition(".")
+            table = data.get(section)
+            if follower in seen or not isinstance(table, dict) or name not in table:
+                continue
+            if not isinstance(table[name], bool) and table[name] == value:
+                del table[name]
+                seen.add(follower)
+                stack.append((follower, value))
 
 
 def _mujoco_shared_values(data: dict, source: str = "<dict>") -> dict:
@@ -704,7 +780,10 @@ def _mujoco_shared_values(data: dict, source: str = "<dict>") -> dict:
             )
         del tables["biped"]
         for section, key, spec_key in _HUMANOID_SHARED:
-            tables[section].setdefault(key, getattr(spec, spec_key))
+            default = getattr(spec, spec_key)
+            if key in ("com_height", "step_time"):  # the gait's value, else the robot's
+                default = tables["gait"].get(key, default)
+            tables[section].setdefault(key, default)
         if tables["walker"]["dt"] != spec.timestep:
             raise ConfigError(
                 "walker.dt",
@@ -740,6 +819,19 @@ def _shared_origins(data: dict) -> dict[str, str]:
         return {}
     tables = {name: data.get(name) if isinstance(data.get(name), dict) else {} for name in _SECTIONS}
     origins = {}
+    if _HUMANOID in data:  # the walker's value is the gait's, else the robot spec's
+        for section, key, spec_key in _HUMANOID_SHARED:
+            if key not in tables[section]:
+                given = key in ("com_height", "step_time") and key in tables["gait"]
+                origins[f"{section}.{key}"] = f"gait.{key}" if given else f"{_HUMANOID}.{spec_key}"
+        for key in ("com_height", "step_time"):
+            if key not in tables["gait"]:
+                origins[f"gait.{key}"] = origins.get(f"walker.{key}", f"walker.{key}")
+        if "control_period" not in tables["gait"]:
+            origins["gait.control_period"] = f"{_HUMANOID}.timestep"
+        if "com_height" not in tables["model"]:
+            origins["model.com_height"] = origins.get("walker.com_height", "walker.com_height")
+        return origins
     for section, key, other, other_key in _MUJOCO_SHARED:
         if key not in tables[section] and other_key in tables[other]:
             origins[f"{section}.{key}"] = f"{other}.{other_key}"

@@ -63,6 +63,25 @@ __all__ = ["HumanoidRobot", "compile_humanoid"]
 _DLS = 1e-6  # damping λ² of the least-squares steps [m²]
 _DAMPING = _DLS * np.eye(6)
 _TOUCH_MARGIN = 0.006  # the touch box reaches this far beyond the sole's collision geoms [m]
+_SOLE_MARGIN = 0.01  # the sole point lies at most this far outside the foot's collision geoms [m]
+_RANGE_SLACK = 1e-3  # how far the start's solved leg joints may lie beyond their ranges [rad]
+_MAX_SOLE_TURN = 30.0  # the sole frame's largest turn from level and forward in the model's qpos0 [deg]
+_MAX_STIFFNESS = 4.0
+"""The largest k_p dt²/I of a joint servo: ω dt ≤ 2 (ω = √(k_p/I)), beyond which an explicit step diverges."""
+_MAX_DAMPING = 1e3
+"""The largest k_d dt/I of a joint servo: a damping time I/k_d no shorter than a thousandth of a step."""
+_GAIN_JOINTS = {
+    "swing_kp": "leg joints",
+    "swing_kd": "leg joints",
+    "stance_kp": "hips, knees and joints without a servo",
+    "stance_kd": "hips, knees and joints without a servo",
+    "ankle_kd": "ankles",
+    "stiff_ankle_kp": "ankles",
+    "double_support_ankle_kp": "ankles",
+    "double_support_ankle_kd": "ankles",
+    "double_support_kd": "hips and knees",
+}
+"""The joints each gain of the spec drives (stance: the hips, the knees, and an upper body without servos)."""
 
 
 def _cross(a, b):
@@ -138,17 +157,81 @@ def _ancestors(model, body):
     return out
 
 
+def _joint_names(model, bodies) -> list[str]:
+    """The joints of ``bodies`` (given foot first), hip to foot."""
+    import mujoco
+
+    names = []
+    for b in reversed(bodies):
+        for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+            names.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}")
+    return names
+
+
+def _require_chain(model, side: str, leg: tuple[str, ...], chain: list[str], top: int, foot: int) -> None:
+    """``leg`` must be ``chain``, the six hinges from body ``top`` down to ``foot``."""
+    if len(chain) != 6:
+        raise ConfigError(
+            f"humanoid.{side}_leg",
+            list(leg),
+            f"the chain from the foot to {model.body(top).name!r} has {len(chain)} joints "
+            f"({', '.join(chain)}); footplace walks legs of 6 (3 hip, knee, 2 ankle)",
+        )
+    if tuple(chain) != tuple(leg):
+        raise ConfigError(
+            f"humanoid.{side}_leg",
+            list(leg),
+            f"must be the chain from the hip to the foot {model.body(foot).name!r}, in order: {chain}",
+        )
+
+
+def _check_leg(model, side: str, leg: tuple[str, ...]) -> None:
+    """One leg on its own: the six hinges above its last joint's body, hip to foot, in order."""
+    import mujoco
+
+    foot = int(model.jnt_bodyid[model.joint(leg[-1]).id])
+    bodies, count, body = [], 0, foot  # the bodies from the foot up, below the floating base
+    while body != 0 and count < 6:
+        first = model.body_jntadr[body]
+        joints = range(first, first + model.body_jntnum[body])
+        if any(model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in joints):
+            break  # the floating base
+        bodies.append(body)
+        count += len(joints)
+        body = int(model.body_parentid[body])
+    _require_chain(model, side, leg, _joint_names(model, bodies)[-6:], body, foot)
+
+
+def _names_of(model, kind, count) -> list[str]:
+    import mujoco
+
+    return [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+
+
+def _known(model, kind, field: str, name: str, count: int) -> None:
+    """Raise :class:`UnknownNameError` naming ``field`` if the model has no ``kind`` called ``name``."""
+    names = _names_of(model, kind, count)
+    if name not in names:
+        from footplace.errors import UnknownNameError
+
+        raise UnknownNameError(field, name, [n for n in names if n])
+
+
 def _check_names(model, spec: HumanoidSpec):
-    """The spec's names against the model; returns (foot bodies, leg root, base body) ids."""
+    """The spec's base and legs against the model; returns (foot bodies, leg root, base body) ids."""
     import mujoco
 
     def known(kind, field, name, count):
-        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
-        if name not in names:
-            from footplace.errors import UnknownNameError
+        _known(model, kind, field, name, count)
 
-            raise UnknownNameError(field, name, [n for n in names if n])
-
+    joints = set(_names_of(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt))
+    if not joints.intersection((*spec.left_leg, *spec.right_leg)):
+        raise ConfigError(
+            "humanoid.model",
+            spec.model,
+            f"has none of the legs' joints ({spec.left_leg[0]!r}, ...: humanoid.left_leg, "
+            "humanoid.right_leg): a spec names its own model's joints and bodies",
+        )
     known(mujoco.mjtObj.mjOBJ_BODY, "humanoid.base", spec.base, model.nbody)
     base = model.body(spec.base).id
     joint = model.body_jntadr[base]
@@ -162,50 +245,75 @@ def _check_names(model, spec: HumanoidSpec):
                 raise ConfigError(f"humanoid.{side}_leg[{i}]", name, "must be a hinge joint")
             if not any(model.actuator_trnid[a, 0] == model.joint(name).id for a in range(model.nu)):
                 raise ConfigError(f"humanoid.{side}_leg[{i}]", name, "has no actuator in the model")
+        _check_leg(model, side, leg)
         feet.append(int(model.jnt_bodyid[model.joint(leg[-1]).id]))
+    shared = sorted(set(spec.left_leg) & set(spec.right_leg))
+    if shared:
+        raise ConfigError(
+            "humanoid.right_leg", list(spec.right_leg), f"shares joints {shared} with humanoid.left_leg"
+        )
     common = [b for b in _ancestors(model, feet[0]) if b in _ancestors(model, feet[1])]
     if not common:
         raise ConfigError("humanoid.left_leg", list(spec.left_leg), "the two legs share no body")
     root = common[0]
     for side, leg, foot in zip(SIDES, (spec.left_leg, spec.right_leg), feet, strict=True):
-        hinges = []
-        for b in reversed(_chain(model, foot, root)):
-            for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
-                hinges.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j))
-        if len(hinges) != 6:
-            raise ConfigError(
-                f"humanoid.{side}_leg",
-                list(leg),
-                f"the chain from the foot to {model.body(root).name!r} has {len(hinges)} joints "
-                f"({', '.join(hinges)}); footplace walks legs of 6 (3 hip, knee, 2 ankle)",
-            )
-        if tuple(hinges) != tuple(leg):
-            raise ConfigError(
-                f"humanoid.{side}_leg",
-                list(leg),
-                f"must be the chain from the hip to the foot, in order: {hinges}",
-            )
-    for name in spec.start:
-        known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.start.{name}", name, model.njnt)
-    for name in spec.torque_limits:
-        known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.torque_limits.{name}", name, model.njnt)
+        _require_chain(model, side, leg, _joint_names(model, _chain(model, foot, root)), root, foot)
     return feet, root, base
 
 
+def _check_tables(model, spec: HumanoidSpec) -> None:
+    """The start pose's and the torque limits' joints: the model's, a start angle within its range."""
+    import mujoco
+
+    for name, angle in spec.start.items():
+        field = f"humanoid.start.{name}"
+        _known(model, mujoco.mjtObj.mjOBJ_JOINT, field, name, model.njnt)
+        joint = model.joint(name).id
+        if int(model.jnt_type[joint]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise ConfigError(field, angle, "names a ball or free joint: a start pose gives hinge angles")
+        low, high = model.jnt_range[joint]
+        if model.jnt_limited[joint] and not low <= angle <= high:
+            unit = "rad" if model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_HINGE else "m"
+            raise ConfigError(field, angle, f"must lie in the joint's range [{low:.4g}, {high:.4g}] {unit}")
+    actuated = set(model.actuator_trnid[: model.nu, 0].tolist())
+    for name in spec.torque_limits:
+        field = f"humanoid.torque_limits.{name}"
+        _known(model, mujoco.mjtObj.mjOBJ_JOINT, field, name, model.njnt)
+        if model.joint(name).id not in actuated:
+            raise ConfigError(field, spec.torque_limits[name], "limits a joint without an actuator")
+
+
+_MODEL_FIELDS = ("model", "base", "left_leg", "right_leg", "sole", "sole_quat", "timestep", "source")
+"""The spec's fields its compiled model depends on (the others are checked against it)."""
+
+
 def compile_humanoid(spec: HumanoidSpec):
-    """The spec's model with footplace's sites and sensors, compiled; names checked first.
+    """The spec's model with footplace's sites and sensors, compiled; the spec checked against it first.
 
     Returns ``(model, layout)``: a fresh copy of the model each call (the
-    compiled model of a spec is kept for the process: compiling the
-    Menagerie meshes takes about a second and a half).
+    compiled model is kept for the process, per :data:`_MODEL_FIELDS`: compiling
+    the Menagerie meshes takes about a second and a half, and 80 MB).
 
     Raises:
         ConfigError: (``humanoid.FIELD``) a name the model lacks, a leg that is
-            not a 6-hinge chain, a model that does not load.
+            not a 6-hinge chain, a model that does not load, a sole off the
+            foot or turned, a start angle outside its joint's range, a COM
+            height above the stretched legs, a gain too stiff for the
+            timestep (:func:`_check_fit`, :func:`_check_gains`).
     """
     import copy
 
-    model, layout = _compiled(spec, str(spec.model_path()))
+    model_spec = HumanoidSpec(**{name: getattr(spec, name) for name in _MODEL_FIELDS})
+    model, layout = _compiled(model_spec, str(spec.model_path()))
+    _check_tables(model, spec)
+    if spec.com_height >= layout.highest_com:
+        raise ConfigError(
+            "humanoid.com_height",
+            spec.com_height,
+            f"must be below {layout.highest_com:.3g} m: the COM on stretched legs (its height above the "
+            "hips plus the legs' links)",
+        )
+    _check_gains(spec, layout)
     return copy.deepcopy(model), layout
 
 
@@ -219,6 +327,7 @@ def _compiled(spec: HumanoidSpec, path: str):
         reason = " ".join(str(exc).split())[:300]
         raise ConfigError("humanoid.model", spec.model, f"does not load: {reason}") from None
     feet, root, base = _check_names(plain, spec)
+    highest = _check_fit(plain, spec, feet, base)
     data = mujoco.MjData(plain)
     mujoco.mj_kinematics(plain, data)
     for k, (side, foot) in enumerate(zip(SIDES, feet, strict=True)):
@@ -265,7 +374,121 @@ def _compiled(spec: HumanoidSpec, path: str):
         mjspec.add_sensor(name=f"fp_{name}", type=kind, objtype=objtype, objname=objname)
     model = mjspec.compile()
     model.opt.timestep = spec.timestep
-    return model, _Layout(model, spec, feet, root, base)
+    layout = _Layout(model, spec, feet, root, base)
+    layout.highest_com = highest
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    layout.inertia = np.diag(full).copy()  # (nv,) each dof's inertia at qpos0, armature included [kg·m²]
+    layout.servo = model.actuator_biastype == 1  # (nu,) position servos (the others: the stance gains)
+    return model, layout
+
+
+def _check_gains(spec: HumanoidSpec, layout: _Layout) -> None:
+    """Each gain against the least inertia I it moves (at ``qpos0``, armature included) and the timestep.
+
+    A servo k_p, k_d on a joint of inertia I stepped every dt: k_p dt²/I ≤
+    :data:`_MAX_STIFFNESS` and k_d dt/I ≤ :data:`_MAX_DAMPING`. Beyond, MuJoCo
+    met commands above its limit (10^10, "Nan, Inf or huge value in CTRL")
+    and reset the simulation.
+
+    Raises:
+        ConfigError: ``humanoid.GAIN`` naming the largest gain allowed.
+    """
+    inertia = layout.inertia
+    legs = inertia[layout.leg_dofs]  # (2, 6) [kg·m²]
+    upper = np.setdiff1d(np.arange(len(layout.servo)), layout.leg_actuators.ravel())
+    no_servo = upper[~layout.servo[upper]]  # held with the stance gains
+    stance = np.concatenate([legs[:, :4].ravel(), inertia[layout.actuator_dof[no_servo]]])
+    moved = {
+        "leg joints": legs.min(),
+        "hips and knees": legs[:, :4].min(),
+        "ankles": legs[:, 4:].min(),
+        "hips, knees and joints without a servo": stance.min(),
+    }
+    dt = spec.timestep
+    for name, joints in _GAIN_JOINTS.items():
+        gain, stiffness = getattr(spec, name), name.endswith("_kp")
+        step = dt**2 if stiffness else dt
+        bound = _MAX_STIFFNESS if stiffness else _MAX_DAMPING
+        if gain * step / moved[joints] > bound:
+            ratio = "k_p dt²/I" if stiffness else "k_d dt/I"
+            raise ConfigError(
+                f"humanoid.{name}",
+                gain,
+                f"must be at most {bound * moved[joints] / step:.3g} with humanoid.timestep={dt:g} s: "
+                f"{ratio} = {gain * step / moved[joints]:.3g} > {bound:g} on the {joints} "
+                f"(I = {moved[joints]:.3g} kg·m²)",
+            )
+
+
+def _leg_points(model, data, spec: HumanoidSpec, k: int):
+    """``(7, 3)`` leg ``k``'s joint anchors, hip to ankle, and its sole point, in the world [m]."""
+    leg = (spec.left_leg, spec.right_leg)[k]
+    ids = [model.joint(j).id for j in leg]
+    foot = model.jnt_bodyid[ids[-1]]
+    sole = data.xpos[foot] + data.xmat[foot].reshape(3, 3) @ np.array(spec.sole[k])
+    return np.vstack([data.xanchor[ids], sole])
+
+
+def _leg_length(points) -> float:
+    """The stretched leg's length [m]: the sum of its links, hip anchor to sole point (``(7, 3)`` points)."""
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def _check_fit(model, spec: HumanoidSpec, feet, base) -> float:
+    """The spec's soles and sole frames against the model's feet; the highest COM its legs hold.
+
+    In the model's own pose (``qpos0``, the base upright): each sole point lies
+    on its foot (within :data:`_SOLE_MARGIN` of the foot's collision geoms, in
+    the foot's frame) and each sole frame is level and heads forward (x ahead, z
+    up) within :data:`_MAX_SOLE_TURN` (as it does when the foot stands flat).
+
+    Returns:
+        the highest COM a stretched leg can hold [m]: the COM's height above
+        the hip plus the leg's length (the sum of its links, hip to sole);
+        ``com_height`` must stay below it.
+
+    Raises:
+        ConfigError: ``humanoid.sole``, ``humanoid.sole_quat`` (``.left``,
+            ``.right`` where the sides differ).
+    """
+    import mujoco
+
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.qpos0
+    base_q = model.jnt_qposadr[model.body_jntadr[base]]
+    data.qpos[base_q + 3 : base_q + 7] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    highest = math.inf
+    for k, (side, foot) in enumerate(zip(SIDES, feet, strict=True)):
+        field = "humanoid.sole" if spec.sole[0] == spec.sole[1] else f"humanoid.sole.{side}"
+        low, high = _sole_box(model, data, foot)
+        low, high = low - _SOLE_MARGIN, high + _SOLE_MARGIN
+        sole = np.array(spec.sole[k])
+        if np.any(sole < low) or np.any(sole > high):
+            bounds = ", ".join(
+                f"{a} [{lo:.3g}, {hi:.3g}]" for a, lo, hi in zip("xyz", low, high, strict=True)
+            )
+            reason = f"must lie on the foot, in its frame {bounds} m (its contact geoms)"
+            raise ConfigError(field, list(spec.sole[k]), reason)
+        frame = np.empty(9)
+        mujoco.mju_quat2Mat(frame, np.array(spec.sole_quat[k]))
+        world = data.xmat[foot].reshape(3, 3) @ frame.reshape(3, 3)  # the sole frame in the world
+        turn = math.degrees(math.acos(min(max((float(np.trace(world)) - 1.0) / 2.0, -1.0), 1.0)))
+        if turn > _MAX_SOLE_TURN:
+            same = spec.sole_quat[0] == spec.sole_quat[1]
+            raise ConfigError(
+                "humanoid.sole_quat" if same else f"humanoid.sole_quat.{side}",
+                list(spec.sole_quat[k]),
+                f"turns the sole {turn:.0f}° from level and heading forward in the model's own pose (qpos0); "
+                f"it must be within {_MAX_SOLE_TURN:g}° of it (level, x forward, where the foot stands flat)",
+            )
+        points = _leg_points(model, data, spec, k)
+        highest = min(highest, float(data.subtree_com[base][2] - points[0, 2]) + _leg_length(points))
+    return highest
 
 
 def _sole_box(model, data, foot):
@@ -360,6 +583,14 @@ class HumanoidRobot(Robot):
         return ("humanoid", self.spec)
 
     def check_gait(self, gait: GaitSpec) -> None:
+        highest = self.layout.highest_com
+        if gait.com_height >= highest:
+            raise ConfigError(
+                "gait.com_height",
+                gait.com_height,
+                f"must be below {highest:.3g} m: the COM on {self.spec.name}'s stretched legs (so must "
+                "walker.com_height, which it equals in a scenario)",
+            )
         if gait.control_period > 4 * self.dt + 1e-12:
             raise ConfigError(
                 "gait.control_period",
@@ -640,11 +871,33 @@ class HumanoidRobot(Robot):
         mujoco.mj_kinematics(model, data)
         sole = data.site_xpos[lay.sole_sites]
         if np.abs(sole - goal).max() > 1e-3:
+            for leg in (0, 1):  # the hip and the leg's length do not depend on the leg's joints
+                hip = data.xanchor[lay.leg_joints[leg, 0]]
+                length = _leg_length(np.vstack([data.xanchor[lay.leg_joints[leg]], sole[leg]]))
+                distance = float(np.linalg.norm(goal[leg] - hip))
+                if distance > length:
+                    raise ConfigError(
+                        "humanoid.step_width",
+                        s.step_width,
+                        f"the feet cannot stand {s.step_width:g} m apart: that is {distance:.3g} m from "
+                        f"a hip, the legs are {length:.3g} m long",
+                    )
             raise ConfigError(
                 "humanoid.start",
                 s.start,
-                f"the legs cannot put the feet flat {s.step_width:g} m apart from this start pose",
+                f"the legs cannot put the feet flat humanoid.step_width={s.step_width:g} m apart from this "
+                "start pose",
             )
+        for joint in lay.leg_joints.ravel():  # the legs solved within their joints' ranges
+            angle, (low, high) = qpos[model.jnt_qposadr[joint]], model.jnt_range[joint]
+            if model.jnt_limited[joint] and not low - _RANGE_SLACK <= angle <= high + _RANGE_SLACK:
+                raise ConfigError(
+                    "humanoid.start",
+                    s.start,
+                    f"the legs put the feet flat humanoid.step_width={s.step_width:g} m apart from this "
+                    f"start pose only with {model.joint(joint).name} at {angle:.3g} rad, outside its "
+                    f"range [{low:.3g}, {high:.3g}]",
+                )
         qpos[base_q + 2] -= sole[:, 2].min()  # on the floor
         qpos[base_q] -= sole[0, 0]
         qpos[base_q + 1] -= sole[0, 1]  # the left sole at (0, 0)
