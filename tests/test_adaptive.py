@@ -19,41 +19,20 @@ import copy
 import numpy as np
 import pytest
 
+from _lip_steps import STEP_TIME, lip_records
 from footplace.control import POLICIES, AdaptivePolicy, OnlineRobustPolicy, StepRecord, make_policy
 from footplace.control.adaptive import blend_weight, combination_weight
 from footplace.errors import ConfigError, MeasurementError
 from footplace.experiments import build_batch, evaluate, load_scenario
 from footplace.experiments.runner import run_batch
-from footplace.models import end_velocity, periodic_gait, time_constant
+from footplace.models import end_velocity, time_constant
 
-STEP_TIME = 0.5
 RECORD_FIELDS = ("com_rel_stance", "velocity_initial", "velocity_final", "placement")
-
-
-def lip_records(rng, n, steps, noise=0.0, com_bias=0.0, com_height=1.2):
-    """Records of exact LIP steps near the 0.5 m/s gait: white velocity noise, a COM reading offset."""
-    t_c = time_constant(com_height)
-    x_gait, _ = periodic_gait(0.5, STEP_TIME, t_c)
-    records = []
-    for _ in range(steps):
-        x0 = x_gait + rng.uniform(-0.01, 0.01, n)
-        v0 = rng.uniform(0.45, 0.55, n)
-        vf = end_velocity(x0, v0, STEP_TIME, t_c)
-        records.append(
-            StepRecord(
-                x0 + com_bias,
-                v0 + noise * rng.standard_normal(n),
-                vf + noise * rng.standard_normal(n),
-                -(x0 + com_bias),
-                target_velocity=np.full(n, 0.5),
-            )
-        )
-    return records
 
 
 def primed(rng, n=3, steps=12, **options):
     policy = AdaptivePolicy(n=n, **options)
-    for record in lip_records(rng, n, steps, noise=1e-3, com_bias=0.01):
+    for record in lip_records(rng, n, steps, noise=1e-3, com_bias=0.01, target_velocity=0.5):
         policy.observe(record)
     return policy
 
@@ -109,7 +88,7 @@ def test_a_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
     policy = primed(rng)
     twin = copy.deepcopy(policy)
     before = blend_state(policy)
-    good = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01)[0]
+    good = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01, target_velocity=0.5)[0]
     values = {name: getattr(good, name).copy() for name in RECORD_FIELDS}
     values[field][2] = bad
     with pytest.raises(MeasurementError):
@@ -123,7 +102,7 @@ def test_a_nonfinite_record_raises_and_changes_nothing(rng, field, bad):
 def test_a_missing_entry_leaves_that_walkers_blend_unchanged(rng):
     policy = primed(rng)
     before = blend_state(policy)
-    good = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01)[0]
+    good = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01, target_velocity=0.5)[0]
     values = {name: getattr(good, name).copy() for name in RECORD_FIELDS}
     for name in RECORD_FIELDS:
         values[name][1] = np.nan
@@ -136,7 +115,7 @@ def test_a_missing_entry_leaves_that_walkers_blend_unchanged(rng):
 
 def test_a_gated_push_is_no_evidence(rng):
     policy = primed(rng, steps=20)
-    record = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01)[0]
+    record = lip_records(rng, 3, 1, noise=1e-3, com_bias=0.01, target_velocity=0.5)[0]
     vf = record.velocity_final.copy()
     vf[0] += 0.4  # a push at the end of walker 0's step
     before = blend_state(policy)
@@ -197,7 +176,7 @@ def test_the_policys_recursive_sums_are_the_closed_form_over_its_records(rng):
     """The residuals r0 and differences d formed before each record, fed to blend_weight at once."""
     policy = AdaptivePolicy(n=2)
     r0s, ds = [], []
-    for record in lip_records(rng, 2, 25, noise=5e-3, com_bias=0.01):
+    for record in lip_records(rng, 2, 25, noise=5e-3, com_bias=0.01, target_velocity=0.5):
         rows, targets = policy.regression_rows(record)
         prior, theta = policy.estimator.prior, policy.estimator.theta
         r0s.append((targets - np.sum(rows * prior, axis=-1)) / policy._per_velocity)
@@ -211,9 +190,9 @@ def test_the_policys_recursive_sums_are_the_closed_form_over_its_records(rng):
 
 def test_where_the_lip_is_right_the_weight_falls_and_where_it_is_biased_it_rises(rng):
     right, biased = AdaptivePolicy(n=20), AdaptivePolicy(n=20)
-    for record in lip_records(rng, 20, 40, noise=0.01):
+    for record in lip_records(rng, 20, 40, noise=0.01, target_velocity=0.5):
         right.observe(record)
-    for record in lip_records(rng, 20, 40, noise=0.01, com_bias=0.02):
+    for record in lip_records(rng, 20, 40, noise=0.01, com_bias=0.02, target_velocity=0.5):
         biased.observe(record)
     assert np.median(right.weight[:, 0]) < 0.5  # fitted noise: the prior predicts better
     assert np.median(biased.weight[:, 0]) > 0.9  # a bias the learned model predicts
