@@ -93,6 +93,7 @@ from footplace.errors import ConfigError
 from footplace.models import time_constant
 from footplace.sim.backend import Status, TrueState
 from footplace.sim.mujoco._lazy import quiet_warnings, require_mujoco
+from footplace.sim.mujoco._vec import cross
 from footplace.sim.mujoco.gait import min_jerk, predicted_com, swing_height
 from footplace.sim.mujoco.robots.base import BatchViews, Robot
 from footplace.sim.mujoco.spec import BipedSpec, GaitSpec
@@ -104,6 +105,9 @@ VELOCITY_SIGNALS = ("com", "alip")
 """What the robot measures as its velocity (``robot.velocity_signal``): the module docstring."""
 
 _LEFT, _RIGHT = 0, 1
+_WALKING = int(Status.WALKING)
+"""Status.WALKING as a plain int: numpy compares an array with an IntEnum member microseconds slower."""
+_YX = np.array([1, 0])  # components (y, x)
 
 
 @dataclass(frozen=True)
@@ -258,6 +262,8 @@ class MujocoBackend:
                 f"must be a whole multiple of the model's timestep {self.dt}",
             )
         self.t_c = float(time_constant(self.gait.com_height, robot.gravity))
+        scale = 1.0 / (robot.mass * self.gait.com_height)  # 1 / (M z_c) [1/(kg·m)]
+        self._alip_scale = np.array([scale, -scale])
         d = self.axes
         self.initial_com_rel_stance = _per_walker(
             "walker.initial_com_rel_stance", initial_com_rel_stance, n, d
@@ -337,6 +343,7 @@ class MujocoBackend:
         )
         self._stance = np.zeros(self.n, np.intp)
         self._frozen = np.zeros(self.n, bool)
+        self._all_active = True  # no robot frozen: self._frozen all False
         self._frozen_com = np.zeros((self.n, 3))
         sd = robot.sensor
         self._s_com, self._s_comv, self._s_angmom = sd["com"], sd["com_vel"], sd["angmom"]
@@ -378,16 +385,11 @@ class MujocoBackend:
         d = self.axes
         if self.velocity_signal == "com":
             return comv[..., :d]
-        r = com - stance_point
-        angmom = sd[..., self._s_angmom]
-        m = self.robot.mass
-        # L_p = L_G + M r × ċ, its x and y components [kg·m²/s]
-        l_x = angmom[..., 0] + m * (r[..., 1] * comv[..., 2] - r[..., 2] * comv[..., 1])
-        l_y = angmom[..., 1] + m * (r[..., 2] * comv[..., 0] - r[..., 0] * comv[..., 2])
-        scale = 1.0 / (m * self.gait.com_height)
+        # L_p = L_G + M r × ċ [kg·m²/s], r = c − p (its z component is not used)
+        momentum = sd[..., self._s_angmom] + self.robot.mass * cross(com - stance_point, comv)
         if d == 1:
-            return (l_y * scale)[..., None]
-        return np.stack([l_y * scale, -l_x * scale], axis=-1)
+            return momentum[..., 1:2] * self._alip_scale[0]
+        return momentum.take(_YX, -1) * self._alip_scale  # (L_y, −L_x) / (M z_c)
 
     def _signals(self, sd):
         """True signals ``(ticks, 2 d, n)`` from sensordata ``(n, ticks, nsensordata)``.
@@ -403,7 +405,7 @@ class MujocoBackend:
             vel = self._velocity(sd, com, comv, self._pivot(sd))
         sig = np.concatenate([com[..., :d], vel], axis=2)
         sig = np.ascontiguousarray(sig.transpose(1, 2, 0))  # (ticks, 2d, n)
-        if self._frozen.any():
+        if not self._all_active:
             sig[:, d:, self._frozen] = 0.0
             sig[:, :d, self._frozen] = self._frozen_com[self._frozen, :d].T
         return sig
@@ -415,10 +417,19 @@ class MujocoBackend:
         its contact point (the next step's pivot: L about it is what carries
         over the exchange).
         """
-        leg = np.where(self._landed, 1 - self._stance, self._stance)
-        cols = self._feet_cols[leg, 0]  # (n, 3): that foot's tracked point
         ticks = np.arange(sd.shape[1])[None, :, None]
-        return self._contact_point(sd[self._arange[:, None, None], ticks, cols[:, None, :]])
+        point = sd[self._arange[:, None, None], ticks, self._pivot_cols[:, None, :]]  # a copy
+        point[..., 2] = 0.0
+        return point
+
+    def _aim_pivot(self):
+        """Point :meth:`_pivot` at its foot: the stance foot, or the swing foot once it has landed.
+
+        Sets the sensordata columns ``(n, 3)`` of that foot's tracked point; called
+        when either changes (a step begins, a touchdown is latched).
+        """
+        leg = np.where(self._landed, 1 - self._stance, self._stance)
+        self._pivot_cols = self._feet_cols[leg, 0]
 
     @staticmethod
     def _contact_point(foot):
@@ -442,6 +453,7 @@ class MujocoBackend:
         b.reset()
         self._xfrc[:] = 0.0
         self._frozen[:] = False
+        self._all_active = True
         self._stance = np.zeros(self.n, np.intp)  # left
         with quiet_warnings():
             self.robot.reset(self.initial_com_rel_stance, self.initial_velocity)
@@ -492,6 +504,7 @@ class MujocoBackend:
         if newly.any():
             self._frozen_com[newly] = self._read()[0][newly]
             self._frozen |= walkers
+            self._all_active = False
 
     def advance(self, ticks: int, placement, sensor, on_tick=None) -> None:
         """Advance ``ticks`` ticks within the current step, ticking ``sensor`` every tick.
@@ -524,7 +537,7 @@ class MujocoBackend:
             p = np.array(np.broadcast_to(np.asarray(placement, dtype=float), (self.n, self.axes)))
         except (TypeError, ValueError):
             raise ConfigError("placement", placement, f"must broadcast to ({self.n}, {self.axes})") from None
-        bad = (self.status == Status.WALKING) & ~np.isfinite(p).all(axis=1)
+        bad = (self.status == _WALKING) & ~np.isfinite(p).all(axis=1)
         if bad.any():
             self.status[bad] = Status.NONFINITE_PLACEMENT
             self.freeze(bad)
@@ -547,6 +560,8 @@ class MujocoBackend:
         self._goal = None  # the foothold of "world" tracking, planned at the step's first update
         self._goal_for = None
         self._stance_cols = self._feet_cols[self._stance, 0, : self.axes]  # (n, d) the stance foot's x(, y)
+        self._stance_flat = self._arange[:, None] * self._sensordata.shape[1] + self._stance_cols  # flat
+        self._aim_pivot()
         self._tick = 0
         self.robot.begin_step(self._stance)
 
@@ -563,8 +578,7 @@ class MujocoBackend:
         mj = self._mujoco
         target, target_rate = self._swing_target(placement, sensor)
         ctrl, rate = self.robot.controls(self._stance, target, target_rate)
-        active = ~self._frozen
-        ids = None if active.all() else np.flatnonzero(active)
+        ids = None if self._all_active else np.flatnonzero(~self._frozen)
         pushes = self._push_forces(ticks) if self._pushes else None
         if ticks == 1 and pushes is None:
             # every tick: this is mj_step2 with the new controls, then mj_step1 of the next tick
@@ -647,7 +661,7 @@ class MujocoBackend:
             goal = self._goal
         else:
             out = sensor.output
-            stance = self._sensordata[self._arange[:, None], self._stance_cols]  # the contact point, (n, d)
+            stance = self._sensordata.take(self._stance_flat)  # the contact point, (n, d)
             goal = predicted_com(out[:d].T, out[d:].T, stance, self.step_time - t, self.t_c)
             goal += placement  # (n, d) world
             self._goal, self._goal_for = goal, placement.copy()
@@ -674,7 +688,7 @@ class MujocoBackend:
         """
         ticks = records.shape[1]
         window_start = self.ticks_per_step - round(self.gait.contact_window / self.dt)
-        if first + ticks <= window_start:
+        if first + ticks <= window_start or self._landed.all():
             return
         sw = 1 - self._stance
         ar = self._arange
@@ -694,12 +708,16 @@ class MujocoBackend:
         self._target_at_contact[new] = self._target[new]
         self._land_target[new] = foot[new]
         self._land_target[new, 2] -= 0.002  # hold the foot where it touched, pressing lightly
+        self._aim_pivot()
 
     def _detect_instability(self):
         """Mark robots whose simulation MuJoCo reset (a "Nan, Inf or huge value" warning) unstable."""
         seen = self._warnings[:, self._unstable, 1].sum(axis=1)  # a slice: the three are consecutive
-        blew = (seen > self._warnings_seen) & (self.status == Status.WALKING)
+        grew = seen > self._warnings_seen
         self._warnings_seen = seen
+        if not grew.any():
+            return
+        blew = grew & (self.status == _WALKING)
         if blew.any():
             self.status[blew] = Status.UNSTABLE
             self.freeze(blew)
@@ -707,9 +725,15 @@ class MujocoBackend:
     def _detect_falls(self):
         g = self.gait
         com = self._sensordata[:, self._s_com]
-        upright = self.robot.upright(g.fall_tilt)
-        low = ~(com[:, 2] >= g.fall_height * g.com_height)  # NaN counts as low
-        fell = (low | ~upright | ~np.isfinite(com[:, :2]).all(axis=1)) & (self.status == Status.WALKING)
+        standing = (
+            (com[:, 2] >= g.fall_height * g.com_height)  # NaN counts as low
+            & self.robot.upright(g.fall_tilt)
+            & np.isfinite(com[:, 0])
+            & np.isfinite(com[:, 1])
+        )
+        if standing.all():
+            return
+        fell = ~standing & (self.status == _WALKING)
         if fell.any():
             self.status[fell] = Status.FALLEN
             self.freeze(fell)
@@ -723,7 +747,7 @@ class MujocoBackend:
             self._frozen[:, None], 0.0, self._velocity(self._sensordata, com, comv, pivot)
         )
         new_stance = self._contact_point(feet[ar, sw, 0])[:, :d]
-        walking = self.status == Status.WALKING
+        walking = self.status == _WALKING
         realized = new_stance - com[:, :d]
         error = np.where(
             self._landed[:, None], self._land_point[:, :d] - self._target_at_contact[:, :d], np.nan

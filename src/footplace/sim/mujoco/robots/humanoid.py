@@ -41,18 +41,27 @@ then ``settle_time`` in double support (stiff ankles, both feet carrying
 the weight) lowering the COM to z_c, and ``shift_time`` moving it to its
 initial offset over the left foot with its initial velocity. Then the right
 foot lifts: step 0 begins.
+
+Cost. At one robot a numpy call costs more than its arithmetic, so an update
+reads the batch's fields with flat gathers (``ndarray.take``) whose indices
+are fixed over a step (:class:`_LegIndex`: the legs stacked stance then swing
+per robot) and writes its DLS right-hand sides into one array kept for the
+run; the sums and products are the formulas' own, in their order (the
+results are those of the written-out formulas to the last bit).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from footplace.errors import ConfigError
 from footplace.sim.mujoco._lazy import require_mujoco
+from footplace.sim.mujoco._vec import YZX, ZXY, cross
 from footplace.sim.mujoco.gait import min_jerk
 from footplace.sim.mujoco.robots.base import SENSORS, SIDES, BatchViews, Robot
 from footplace.sim.mujoco.robots.humanoid_spec import HumanoidSpec
@@ -84,29 +93,19 @@ _GAIN_JOINTS = {
 """The joints each gain of the spec drives (stance: the hips, the knees, and an upper body without servos)."""
 
 
-def _cross(a, b):
-    """a × b over the last axis (broadcasting), without np.cross's overhead."""
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    out = np.empty(shape)
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = ay * bz - az * by
-    out[..., 1] = az * bx - ax * bz
-    out[..., 2] = ax * by - ay * bx
-    return out
+_ROTATION_PLUS = np.array([7, 2, 3])  # M₂₁, M₀₂, M₁₀ of a flattened 3 × 3 M
+_ROTATION_MINUS = np.array([5, 6, 1])  # M₁₂, M₂₀, M₀₁
 
 
 def _rotation_error(r_des, r):
     """Small-angle rotation vector taking ``r`` to ``r_des`` in the world frame, vee(skew(R_d Rᵀ)).
 
-    ``(..., 3, 3)`` each → ``(..., 3)``; exact in direction, sin θ in magnitude.
+    With M = R_d Rᵀ: ½ (M₂₁ − M₁₂, M₀₂ − M₂₀, M₁₀ − M₀₁). ``(..., 3, 3)`` each →
+    ``(..., 3)``; exact in direction, sin θ in magnitude.
     """
     m = r_des @ np.swapaxes(r, -1, -2)
-    out = np.empty(m.shape[:-1])
-    out[..., 0] = m[..., 2, 1] - m[..., 1, 2]
-    out[..., 1] = m[..., 0, 2] - m[..., 2, 0]
-    out[..., 2] = m[..., 1, 0] - m[..., 0, 1]
-    return 0.5 * out
+    flat = m.reshape(*m.shape[:-2], 9)
+    return 0.5 * (flat.take(_ROTATION_PLUS, -1) - flat.take(_ROTATION_MINUS, -1))
 
 
 def _dls(jac, error):
@@ -136,6 +135,58 @@ class _Layout:
         self.actuator_dof = model.jnt_dofadr[joint_of]
         self.actuator_qpos = model.jnt_qposadr[joint_of]
         self.sole_sites = np.array([model.site(f"fp_sole_{s}").id for s in SIDES])
+
+
+class _LegIndex(NamedTuple):
+    """Where both legs' quantities lie in the batch's arrays, the legs stacked in one order per robot.
+
+    Flat indices into C-ordered ``(n, ...)`` arrays (``array.take(index)``):
+    robot r's legs ``order[r]`` (0 left, 1 right), left then right at the
+    start, stance then swing while walking.
+    """
+
+    joint: NDArray[np.intp]
+    """(n, 2, 6, 3) into ``xaxis``/``xanchor`` ``(n, njnt, 3)``: each joint's x y z."""
+    joint_yzx: NDArray[np.intp]
+    """(n, 2, 6, 3) the same, components y z x."""
+    joint_zxy: NDArray[np.intp]
+    """(n, 2, 6, 3) components z x y."""
+    sole: NDArray[np.intp]
+    """(n, 2, 3) into ``site_xpos`` ``(n, nsite, 3)``: the sole point's x y z."""
+    sole_yzx: NDArray[np.intp]
+    """(n, 2, 1, 3) the same, components y z x (one per leg joint, broadcast)."""
+    sole_zxy: NDArray[np.intp]
+    """(n, 2, 1, 3) components z x y."""
+    sole_rot: NDArray[np.intp]
+    """(n, 2, 3, 3) into ``site_xmat`` ``(n, nsite, 9)``."""
+    qpos: NDArray[np.intp]
+    """(n, 2, 6) into ``qpos`` ``(n, nq)``."""
+    dof: NDArray[np.intp]
+    """(n, 2, 6) into ``qvel``, ``qfrc_bias`` ``(n, nv)``."""
+    actuator: NDArray[np.intp]
+    """(n, 2, 6) into ``(n, nu)`` actuator arrays."""
+    torque_low: NDArray[np.float64]
+    """(n, 2, 6) the joints' torque limits, −τ_max [N·m]."""
+    torque_high: NDArray[np.float64]
+    """(n, 2, 6) τ_max [N·m]."""
+
+
+class _WalkError:
+    """The walking controller's DLS right-hand sides, ``(n, 2 [stance, swing], 2 [pose, rate], 6 task)``.
+
+    One array the controller overwrites every update through its named views;
+    the stance rate's z and rotation rows are never written and stay 0 (the
+    root does not move vertically nor turn).
+    """
+
+    def __init__(self, array: NDArray[np.float64]):
+        self.array = array
+        self.stance_position = array[:, 0, 0, :3]  # s* − s [m]
+        self.swing_position = array[:, 1, 0, :3]  # f − s [m]
+        self.rotations = array[:, :, 0, 3:]  # both soles' rotation errors [rad]
+        self.stance_rate = array[:, 0, 1, :2]  # −v_r, horizontal [m/s]
+        self.swing_rate = array[:, 1, 1, :3]  # ḟ − v_r − ω_r × (s − x_r) [m/s]
+        self.swing_turn = array[:, 1, 1, 3:]  # −ω_r [rad/s]
 
 
 def _chain(model, body, stop):
@@ -617,18 +668,44 @@ class HumanoidRobot(Robot):
         self._kp = np.tile(self._kp_model, (n, 1))
         self._kd = np.tile(self._kd_model, (n, 1))
         self._passive = gait.ankle == "passive"
+        self._weight = self.mass * self.gravity  # M g [N]
         self._planted = np.zeros((n, 2, 3))  # where each foot stands (its sole point on the floor) [m]
         self._stance = np.zeros(n, np.intp)
-        self._is_stance = np.zeros((n, 2), bool)
+        self._planted_stance = np.zeros((n, 3))  # the stance foot's planted point [m]
         lay = self.layout
-        self._leg_joints, self._leg_qpos = lay.leg_joints.ravel(), lay.leg_qpos.ravel()  # (12,) left, right
-        self._leg_dofs, self._leg_actuators = lay.leg_dofs.ravel(), lay.leg_actuators.ravel()
-        self._leg_limit = self._torque_limit[lay.leg_actuators]  # (2, 6)
-        self._upper_dofs = lay.actuator_dof[self._upper]
+        self._left_right = self._roles = self._leg_index(np.tile(np.arange(2), (n, 1)))
+        robot = self._ar[:, None]
+        self._upper_index = robot * self.model.nu + self._upper  # (n, k) flat into (n, nu)
+        self._upper_dof_index = robot * self.model.nv + lay.actuator_dof[self._upper]  # flat into (n, nv)
         self._upper_limit = self._torque_limit[self._upper]
-        self._ankle_mask = np.zeros(6, bool)
-        self._ankle_mask[4:] = True  # the last two joints of a leg
+        self._upper_low = -self._upper_limit
         self._u_hold = np.zeros(len(self._upper))
+        self._wanted = np.broadcast_to(np.eye(3), (n, 2, 3, 3)).copy()  # the soles' wanted rotations
+        self._error = _WalkError(np.zeros((n, 2, 2, 6)))
+
+    def _leg_index(self, order: NDArray[np.intp]) -> _LegIndex:
+        """The :class:`_LegIndex` of the legs ``order`` ``(n, 2)`` (0 left, 1 right) of each robot."""
+        model, lay = self.model, self.layout
+        robot = np.arange(self.n)[:, None, None]  # (n, 1, 1)
+        joints, sites = lay.leg_joints[order], lay.sole_sites[order][..., None]  # (n, 2, 6), (n, 2, 1)
+        actuators, dofs = lay.leg_actuators[order], lay.leg_dofs[order]
+        limit = self._torque_limit[actuators]
+        joint = ((robot * model.njnt + joints) * 3)[..., None]  # (n, 2, 6, 1) each joint's x
+        sole = (robot * model.nsite + sites) * 3  # (n, 2, 1) each sole's x
+        return _LegIndex(
+            joint=joint + np.arange(3),
+            joint_yzx=joint + YZX,
+            joint_zxy=joint + ZXY,
+            sole=sole + np.arange(3),
+            sole_yzx=(sole + YZX)[:, :, None, :],
+            sole_zxy=(sole + ZXY)[:, :, None, :],
+            sole_rot=((robot * model.nsite + sites) * 9 + np.arange(9)).reshape(self.n, 2, 3, 3),
+            qpos=robot * model.nq + lay.leg_qpos[order],
+            dof=robot * model.nv + dofs,
+            actuator=robot * model.nu + actuators,
+            torque_low=-limit,
+            torque_high=limit,
+        )
 
     # ------------------------------------------------------------------ protocol
     def set_roles(self, stance, which) -> None:
@@ -646,16 +723,21 @@ class HumanoidRobot(Robot):
         rows = slice(None) if rows is None else rows
         self._bias[rows, :, 1] = -self._kp[rows]
         self._bias[rows, :, 2] = -self._kd[rows]
-        n = self.n
-        self._kp_legs = self._kp[:, self._leg_actuators].reshape(n, 2, 6)
-        self._kd_legs = self._kd[:, self._leg_actuators].reshape(n, 2, 6)
+        self._index_gains()
+
+    def _index_gains(self):
+        """The legs' gains in the walking controller's leg order (stance, swing), ``(n, 2, 6)`` each."""
+        self._kp_roles = self._kp.take(self._roles.actuator)
+        self._kd_roles = self._kd.take(self._roles.actuator)
 
     def begin_step(self, stance) -> None:
         self._stance = np.asarray(stance, np.intp).copy()
-        self._is_stance = self._stance[:, None] == np.arange(2)[None, :]
+        self._roles = self._leg_index(np.stack([self._stance, 1 - self._stance], axis=1))
+        self._index_gains()
         sole = self._site_xpos[self._ar, self.layout.sole_sites[self._stance]]
         self._planted[self._ar, self._stance] = sole
         self._planted[self._ar, self._stance, 2] = 0.0
+        self._planted_stance = self._planted[self._ar, self._stance]  # (n, 3), held over the step
 
     def upright(self, fall_tilt: float) -> NDArray[np.bool_]:
         quat = self._xmat[:, self.layout.base]  # (n, 9): R₂₂ = cos(tilt)
@@ -663,27 +745,29 @@ class HumanoidRobot(Robot):
 
     def controls(self, stance, target, target_rate):
         """Actuator commands u for walking (the module docstring), and zero rates (held between updates)."""
-        u = self._walk_controls(stance, target, target_rate)
-        return u, np.zeros_like(u)
+        u = self._walk_controls(target, target_rate)
+        return u, np.zeros(u.shape)
 
     # ------------------------------------------------------------------ the controller
-    def _legs(self):
-        """Both legs' kinematics, left then right: Jacobian, lever, sole, q, q̇, bias, joint axes.
+    def _legs(self, index: _LegIndex):
+        """Both legs' kinematics in ``index``'s leg order: Jacobian, lever, sole, its frame, q, q̇, bias, axes.
 
         Arrays ``(n, 2, ...)``: the Jacobian ``(n, 2, 6 task, 6 joints)``, the
-        lever a_j × (s − o_j) ``(n, 2, 6, 3)``.
+        lever a_j × (s − o_j) ``(n, 2, 6, 3)`` (o_j the joint's anchor), the
+        joints' axes a_j ``(n, 2, 6, 3)``.
         """
-        n = self.n
-        axis = self._xaxis[:, self._leg_joints].reshape(n, 2, 6, 3)
-        anchor = self._xanchor[:, self._leg_joints].reshape(n, 2, 6, 3)
-        sole = self._site_xpos[:, self.layout.sole_sites]  # (n, 2, 3)
-        sole_rot = self._site_xmat[:, self.layout.sole_sites].reshape(n, 2, 3, 3)
-        lin = _cross(axis, sole[:, :, None, :] - anchor)  # (n, 2, 6, 3)
+        xaxis, xanchor, site_xpos = self._xaxis, self._xanchor, self._site_xpos
+        axis = xaxis.take(index.joint)  # (n, 2, 6, 3)
+        # a_j × (s − o_j) = a_yzx (s − o)_zxy − a_zxy (s − o)_yzx
+        arm_zxy = site_xpos.take(index.sole_zxy) - xanchor.take(index.joint_zxy)
+        arm_yzx = site_xpos.take(index.sole_yzx) - xanchor.take(index.joint_yzx)
+        lin = xaxis.take(index.joint_yzx) * arm_zxy - xaxis.take(index.joint_zxy) * arm_yzx
         jac = np.concatenate([lin, axis], axis=-1).swapaxes(-1, -2)  # (n, 2, 6 task, 6 joints)
-        q = self.views.qpos[:, self._leg_qpos].reshape(n, 2, 6)
-        qd = self.views.qvel[:, self._leg_dofs].reshape(n, 2, 6)
-        bias = self._qfrc_bias[:, self._leg_dofs].reshape(n, 2, 6)
-        return jac, lin, sole, sole_rot, q, qd, bias, axis, anchor
+        q = self.views.qpos.take(index.qpos)
+        qd = self.views.qvel.take(index.dof)
+        bias = self._qfrc_bias.take(index.dof)
+        sole_rot = self._site_xmat.take(index.sole_rot)
+        return jac, lin, site_xpos.take(index.sole), sole_rot, q, qd, bias, axis
 
     def _state(self):
         sd, s = self.views.sensordata, self.sensor
@@ -697,60 +781,56 @@ class HumanoidRobot(Robot):
             sd[:, s["root_angvel"]],
         )
 
-    def _finish(self, targets, rates, torques, kp, kd):
-        """u for every actuator from the legs' ``(n, 2, 6)`` targets, rates, feed-forward and gains."""
-        n, limit = self.n, self._leg_limit
-        u = np.empty((n, self.model.nu))
-        upper = self._upper
-        u[:, upper] = self._u_hold + np.minimum(
-            np.maximum(self._qfrc_bias[:, self._upper_dofs], -self._upper_limit), self._upper_limit
-        )
-        u[:, self._leg_actuators] = (
-            kp * targets + kd * rates + np.minimum(np.maximum(torques, -limit), limit)
-        ).reshape(n, 12)
+    def _finish(self, targets, rates, torques, index: _LegIndex, kp, kd):
+        """u for every actuator: the legs' from ``(n, 2, 6)`` targets, rates, feed-forward and gains in
+        ``index``'s leg order, u = k_p q* + k_d q̇* + clip(τ_ff, ±τ_max); the upper body holds its pose."""
+        u = np.empty((self.n, self.model.nu))
+        bias = self._qfrc_bias.take(self._upper_dof_index)  # (n, k) the upper body's bias forces [N·m]
+        bias = np.minimum(np.maximum(bias, self._upper_low), self._upper_limit)
+        u.put(self._upper_index, self._u_hold + bias)
+        torques = np.minimum(np.maximum(torques, index.torque_low), index.torque_high)
+        u.put(index.actuator, kp * targets + kd * rates + torques)
         if not np.isfinite(u).all():  # a fallen or blown-up robot: hold still (it is frozen anyway)
             u[~np.isfinite(u)] = 0.0
         return u
 
-    def _walk_controls(self, stance, target, target_rate):
-        """One update of the walking controller: a DLS step for each leg (the module docstring)."""
-        g, ar = self.gait, self._ar
-        st, sw = self._stance, 1 - self._stance  # set by begin_step
-        jac, lin, sole, sole_rot, q, qd, bias, _, _ = self._legs()
+    def _walk_controls(self, target, target_rate):
+        """One update of the walking controller: a DLS step for each leg (the module docstring).
+
+        The legs are stacked (stance, swing) per robot (:meth:`begin_step`).
+        """
+        g = self.gait
+        jac, lin, sole, sole_rot, q, qd, bias, _ = self._legs(self._roles)
         com, com_vel, root_x, root_rot, root_v, root_w = self._state()
         # stance: the foot where it stands, seen from the root as if the root stood upright at the height
         # that holds the COM at z_c; swing: the sole at the trajectory's point, flat
-        offset = self._planted[ar, st] - root_x
+        offset = self._planted_stance - root_x
         offset[:, 2] -= g.com_height - com[:, 2]
         seen = root_x + (root_rot @ offset[..., None])[..., 0]
-        stance_sole, swing_sole = sole[ar, st], sole[ar, sw]
-        error = np.zeros((self.n, 2, 2, 6))  # (robot, leg, [pose error, rate], task)
-        error[ar, st, 0, :3] = seen - stance_sole
-        error[ar, sw, 0, :3] = target - swing_sole
-        error[..., 0, 3:] = _rotation_error(self._wanted_rot(root_rot), sole_rot)
-        error[ar, st, 1, :2] = -root_v[:, :2]  # the stance root moves on horizontally, without turning
-        error[ar, sw, 1, :3] = target_rate - root_v - _cross(root_w, swing_sole - root_x)
-        error[ar, sw, 1, 3:] = -root_w
-        step = _dls(jac, error)  # (n, 2, 2, 6)
+        stance_sole, swing_sole = sole[:, 0], sole[:, 1]
+        error = self._error  # (robot, [stance, swing] leg, [pose error, rate], task), overwritten in place
+        np.subtract(seen, stance_sole, out=error.stance_position)
+        np.subtract(target, swing_sole, out=error.swing_position)
+        # the soles' wanted rotations: the root's for the stance (as seen from an upright root the planted
+        # foot is flat), the identity (flat, heading x) for the swing foot
+        self._wanted[:, 0] = root_rot
+        error.rotations[...] = _rotation_error(self._wanted, sole_rot)
+        np.negative(root_v[:, :2], out=error.stance_rate)  # the root moves on horizontally, without turning
+        np.subtract(target_rate - root_v, cross(root_w, swing_sole - root_x), out=error.swing_rate)
+        np.negative(root_w, out=error.swing_turn)
+        step = _dls(jac, error.array)  # (n, 2, 2, 6)
         targets = q + step[:, :, 0]
         rates = step[:, :, 1]
         # feed-forward: bias forces; the stance leg carries the weight through its sole
         height = np.maximum(com[:, 2:3] - stance_sole[:, 2:3], 0.05)
-        force = (self.mass * self.gravity) * (com - stance_sole) / height  # (n, 3)
+        force = self._weight * (com - stance_sole) / height  # (n, 3)
         torques = bias
-        torques[ar, st] -= (lin[ar, st] @ force[:, :, None])[..., 0]  # J_sᵀ F, (n, 6)
+        torques[:, 0] -= (lin[:, 0] @ force[:, :, None])[..., 0]  # J_sᵀ F, (n, 6)
         if self._passive:  # the stance ankle: no stiffness, no feed-forward (its damping is the gains')
-            targets[ar, st, 4:] = q[ar, st, 4:]
-            rates[ar, st, 4:] = qd[ar, st, 4:]
-            torques[ar, st, 4:] = 0.0
-        return self._finish(targets, rates, torques, self._kp_legs, self._kd_legs)
-
-    def _wanted_rot(self, root_rot):
-        """``(n, 2, 3, 3)`` the soles' wanted rotations: the root's for the stance (as seen from an upright
-        root the planted foot is flat), the identity (flat, heading x) for the swing foot."""
-        wanted = np.broadcast_to(np.eye(3), (self.n, 2, 3, 3)).copy()
-        wanted[self._ar, self._stance] = root_rot
-        return wanted
+            targets[:, 0, 4:] = q[:, 0, 4:]
+            rates[:, 0, 4:] = qd[:, 0, 4:]
+            torques[:, 0, 4:] = 0.0
+        return self._finish(targets, rates, torques, self._roles, self._kp_roles, self._kd_roles)
 
     def _double_support_controls(self, com_target, com_rate, kc=3.0, kv=0.1):
         """Both feet stand (stiff ankles); the root moves so that the COM follows ``com_target`` (n, 3).
@@ -759,7 +839,9 @@ class HumanoidRobot(Robot):
         each foot carries the share of the weight its lateral distance to the
         COM gives it, with the centre of pressure under the COM.
         """
-        jac, lin, sole, sole_rot, q, qd, bias, axis, anchor = self._legs()
+        index = self._left_right
+        jac, lin, sole, sole_rot, q, qd, bias, axis = self._legs(index)
+        anchor = self._xanchor.take(index.joint)  # (n, 2, 6, 3)
         com, com_vel, root_x, root_rot, root_v, root_w = self._state()
         wanted_root = root_x + kc * (com_target - com) + kv * (com_rate - com_vel)
         seen = (
@@ -777,12 +859,10 @@ class HumanoidRobot(Robot):
         share = np.stack([share_left, 1.0 - share_left], axis=1)  # (n, 2)
         point = self._planted.copy()
         point[..., 0] = com[:, None, 0]  # the centre of pressure under the COM
-        lever = _cross(axis, point[:, :, None, :] - anchor)  # (n, 2, 6, 3)
+        lever = cross(axis, point[:, :, None, :] - anchor)  # (n, 2, 6, 3)
         torques = bias - lever[..., 2] * (share * self.mass * self.gravity)[:, :, None]
-        n = self.n
-        kp = self._kp[:, self._leg_actuators].reshape(n, 2, 6)
-        kd = self._kd[:, self._leg_actuators].reshape(n, 2, 6)
-        return self._finish(targets, rates, torques, kp, kd)
+        kp, kd = self._kp.take(index.actuator), self._kd.take(index.actuator)
+        return self._finish(targets, rates, torques, index, kp, kd)
 
     # ------------------------------------------------------------------ the start
     def reset(self, initial_com_rel_stance, initial_velocity) -> None:
