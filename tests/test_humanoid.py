@@ -234,6 +234,39 @@ def walk_lip(b, steps, speed=0.3):
     return ticks
 
 
+def test_the_stance_leg_holds_its_kinematic_height_or_with_the_oracle_the_true_one():
+    """By default the COM's height above the stance sole (c_z − s_z); the oracle its true c_z.
+
+    The G1's sole sinks a fraction of a millimetre into MuJoCo's soft
+    contact (s_z < 0), so the oracle holds the true COM higher by that much.
+    """
+    from footplace.models import end_velocity, lateral_target_velocity, relative_placement_for_velocity
+
+    true, sunk = {}, {}
+    for signal in ("kinematic", "oracle"):
+        b = backend(height_signal=signal)
+        sensor = SensorChain([], b.dt)
+        b.reset(sensor)
+        heights, soles = [], []
+        for step in range(5):
+            out = sensor.output
+            v_end = end_velocity(out[:2].T - b.stance_foot(), out[2:].T, b.step_time, b.t_c)
+            side = 1.0 if step % 2 == 0 else -1.0
+            lateral = lateral_target_velocity(0.0, G1.step_width, -side, b.step_time, b.t_c)
+            placement = relative_placement_for_velocity(v_end, np.array([[0.3, lateral]]), b.step_time, b.t_c)
+            for tick in range(b.ticks_per_step - 1):
+                b.advance(1, placement, sensor)
+                if step >= 2 and tick >= b.ticks_per_step // 5:  # past the first fifth of the step
+                    heights.append(b._read()[0][0, 2])
+                    soles.append(b.robot._site_xpos[0, b.robot.layout.sole_sites[b.stance_leg[0]], 2])
+            b.touchdown(placement, sensor)
+        assert b.status[0] == Status.WALKING
+        true[signal], sunk[signal] = np.mean(heights), -np.mean(soles)
+    assert 1e-4 < sunk["kinematic"] < 2e-3  # measured 0.38 mm
+    shift = true["oracle"] - true["kinematic"]  # measured 0.43 mm
+    assert 0.5 * sunk["kinematic"] < shift < 1.5 * sunk["kinematic"]
+
+
 def test_alip_momentum_follows_the_pendulum_while_the_com_velocity_does_not():
     """d/dt (L_p / (M z_c)) = g (c − p) / z_c within a step; the COM velocity's rate misses it by far more."""
     b = backend()

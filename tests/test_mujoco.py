@@ -27,6 +27,7 @@ from footplace.sim.backend import Backend, Status  # noqa: E402
 from footplace.sim.mujoco import MujocoBackend, Push, compile_biped  # noqa: E402
 
 GAIT = GaitSpec()
+ORACLE_HEIGHT = GaitSpec(height_signal="oracle")  # the stance knee holds the true COM height
 T_C = float(time_constant(GAIT.com_height))
 STIFF_SWING = dict(swing_hip_kp=6000.0, swing_hip_kd=120.0, swing_knee_kp=30000.0, swing_knee_kd=400.0)
 LATERAL_HALF_WIDTH = 0.1  # COM starts this far inside the stance foot (3D) [m]
@@ -175,7 +176,7 @@ def test_backend_satisfies_the_protocol():
 
 
 def test_planar_walk_holds_height_and_torso_and_lands_in_the_window():
-    backend = make(n=2, speed=0.3, initial_velocity=np.array([[0.3], [0.25]]))
+    backend = make(n=2, speed=0.3, initial_velocity=np.array([[0.3], [0.25]]), gait=ORACLE_HEIGHT)
     heights, tilts, reports, v_end = walk(backend, SensorChain([], backend.dt), steps=5, speed=0.3)
     assert (backend.status == Status.WALKING).all()
     settled = heights[len(heights) // 5 :]
@@ -242,7 +243,7 @@ def test_reported_com_is_mujocos_whole_body_com():
 
 
 def test_3d_walk_holds_height_and_torso_and_sways():
-    backend = make("3d", n=1, speed=0.3)
+    backend = make("3d", n=1, speed=0.3, gait=ORACLE_HEIGHT)
     heights, tilts, reports, v_end = walk(backend, SensorChain([], backend.dt), steps=5, speed=0.3)
     assert (backend.status == Status.WALKING).all()
     assert np.abs(heights[len(heights) // 5 :] - GAIT.com_height).max() < 2e-3
@@ -252,6 +253,38 @@ def test_3d_walk_holds_height_and_torso_and_sways():
     assert (np.sign(lateral[1:]) == -np.sign(lateral[:-1])).all()  # sways side to side
     assert np.abs(np.abs(lateral[-2:]) - lateral_speed()).max() < 0.02
     assert np.abs(v_end[-1, 0, 0] - 0.3) < 0.02
+
+
+@pytest.mark.parametrize("variant", ["planar", "3d"])
+def test_the_stance_knee_holds_the_height_its_signal_gives(variant):
+    """By default the kinematic estimate above the contact point; the oracle holds the true height.
+
+    MuJoCo's soft contact lets the sphere foot sink a few millimetres, so
+    the two differ by that much: the true COM sits that far below z_c when
+    the robot holds its own estimate (measured 3.4-3.9 mm).
+    """
+    held = {}
+    for signal in ("kinematic", "oracle"):
+        backend = make(variant, n=1, speed=0.3, gait=GaitSpec(height_signal=signal))
+        sensor = SensorChain([], backend.dt)
+        backend.reset(sensor)
+        true, kinematic = [], []
+        for step in range(6):
+            placement = lip_placement(backend, sensor, 0.3)
+            for tick in range(backend.ticks_per_step // 5 - 1):
+                backend.advance(5, placement, sensor)
+                if step >= 2 and tick >= backend.ticks_per_step // 25:  # past the first fifth of the step
+                    com_z = backend._read()[0][0, 2]
+                    foot_z = backend.robot.legs()[0, 1, backend.stance_leg[0], 0, 2]
+                    true.append(com_z)
+                    kinematic.append(com_z - (foot_z - backend.robot.foot_height))
+            backend.touchdown(placement, sensor)
+        assert (backend.status == Status.WALKING).all()
+        held[signal] = np.mean(true) - GAIT.com_height, np.mean(kinematic) - GAIT.com_height
+    true_error, kinematic_error = held["kinematic"]
+    assert abs(kinematic_error) < 1e-3 and -6e-3 < true_error < -2e-3
+    true_error, kinematic_error = held["oracle"]
+    assert abs(true_error) < 1e-3 and 2e-3 < kinematic_error < 6e-3
 
 
 def test_unreachable_placement_is_clamped_and_reported():
@@ -361,10 +394,11 @@ def test_freeze_and_falls():
     after = backend.state()
     np.testing.assert_array_equal(after.com_rel_stance[0], frozen.com_rel_stance[0])
     assert after.velocity[0, 0] == 0.0 and after.com_rel_stance[1, 0] != frozen.com_rel_stance[1, 0]
-    # a foothold far behind a fast walker: it falls, is marked, and stays finite
+    # a foothold far behind a fast walker: it falls (in 3 steps holding the true height, 5 its
+    # kinematic estimate: it vaults on at 4.5 m/s before it tilts over), is marked, and stays finite
     backend = make(n=1, speed=0.6)
     backend.reset(sensor := SensorChain([], backend.dt))
-    for _ in range(3):
+    for _ in range(6):
         backend.touchdown(np.full((1, 1), -0.3), sensor)
     assert backend.status[0] == Status.FALLEN
     assert np.isfinite(backend.state().com_rel_stance).all()
@@ -374,7 +408,7 @@ def test_every_tick_control_walks_like_the_chunked_controller():
     """control_period = timestep runs the controller between mj_step1 and mj_step2 every tick."""
     results = []
     for period in (0.001, 0.005):
-        backend = make(n=1, speed=0.3, gait=GaitSpec(control_period=period))
+        backend = make(n=1, speed=0.3, gait=GaitSpec(control_period=period, height_signal="oracle"))
         heights, tilts, _, v_end = walk(backend, SensorChain([], backend.dt), steps=3, speed=0.3)
         assert np.abs(heights[len(heights) // 3 :] - GAIT.com_height).max() < 2e-3
         results.append(v_end[-1, 0, 0])

@@ -16,10 +16,11 @@ from footplace.sim.mujoco.backend import (
     TouchdownReport,
 )
 from footplace.sim.mujoco.robots.biped_model import BipedModel, biped_mjcf, compile_biped
-from footplace.sim.mujoco.spec import ANKLE_MODES, BipedSpec, GaitSpec, PushSpec
+from footplace.sim.mujoco.spec import ANKLE_MODES, HEIGHT_SIGNALS, BipedSpec, GaitSpec, PushSpec
 
 __all__ = [
     "ANKLE_MODES",
+    "HEIGHT_SIGNALS",
     "PLACEMENT_RECORDS",
     "VELOCITY_SIGNALS",
     "BipedModel",

@@ -17,9 +17,22 @@ from footplace._validate import finite, finite_number, non_negative_number, posi
 from footplace.errors import ConfigError, UnknownNameError
 from footplace.sim.mujoco import ranges
 
-__all__ = ["ANKLE_MODES", "BipedSpec", "GaitSpec", "PushSpec"]
+__all__ = ["ANKLE_MODES", "HEIGHT_SIGNALS", "BipedSpec", "GaitSpec", "PushSpec"]
 
 ANKLE_MODES = ("passive", "stiff")
+
+HEIGHT_SIGNALS = ("kinematic", "oracle")
+"""The COM height the stance leg regulates to ``gait.com_height`` (``gait.height_signal``):
+
+* ``"kinematic"``: the robot's own estimate, the COM's height above the
+  stance contact point (the sole, or the sphere foot's lowest point) and its
+  rate from the legs' kinematics (joint angles and base attitude: what leg
+  odometry gives; the encoders are exact here, the sensor chain's noise acts
+  on the horizontal signals), the LIP's z_c about its pivot;
+* ``"oracle"``: the simulator's true COM height above the floor and its
+  vertical velocity, which no robot measures. Before the robot-side default
+  every MuJoCo table used it; docs/mujoco.md gives the difference.
+"""
 """A humanoid's stance ankle (``gait.ankle``): :class:`GaitSpec`."""
 
 
@@ -179,6 +192,10 @@ class GaitSpec:
             damping: the sole is the LIP's pivot) or ``"stiff"`` (held flat by
             its servo, as in double support); the biped's point feet are
             passive by construction and accept ``"passive"`` only.
+        height_signal: the COM height the stance leg holds at ``com_height``,
+            ``"kinematic"`` (the robot's estimate: above the stance contact,
+            from the legs' kinematics) or ``"oracle"`` (the true height above
+            the floor); :data:`HEIGHT_SIGNALS`.
     """
 
     com_height: float = 1.0
@@ -194,6 +211,7 @@ class GaitSpec:
     control_period: float = 0.005
     foothold: str = "predicted_com"
     ankle: str = "passive"
+    height_signal: str = "kinematic"
 
     def __post_init__(self) -> None:
         from footplace.sim.mujoco.gait import FOOTHOLDS
@@ -202,7 +220,10 @@ class GaitSpec:
             raise UnknownNameError("gait.foothold", self.foothold, FOOTHOLDS)
         if not isinstance(self.ankle, str) or self.ankle not in ANKLE_MODES:
             raise UnknownNameError("gait.ankle", self.ankle, ANKLE_MODES)
-        numbers = tuple(f.name for f in fields(self) if f.name not in ("landing_speed", "foothold", "ankle"))
+        if not isinstance(self.height_signal, str) or self.height_signal not in HEIGHT_SIGNALS:
+            raise UnknownNameError("gait.height_signal", self.height_signal, HEIGHT_SIGNALS)
+        words = ("landing_speed", "foothold", "ankle", "height_signal")
+        numbers = tuple(f.name for f in fields(self) if f.name not in words)
         _check_positive("gait", self, numbers)
         non_negative_number("gait.landing_speed", self.landing_speed)
         if not self.touchdown_lead < self.contact_window:

@@ -3,7 +3,9 @@
 Its model is written from a :class:`~footplace.sim.mujoco.BipedSpec`
 (:mod:`footplace.sim.mujoco.robots.biped_model`); its controller is the
 vectorised numpy law of :mod:`footplace.sim.mujoco.robots.biped_controller`:
-stance knee for the COM height, stance hip for the torso, swing leg by the
+stance knee for the COM height (``gait.height_signal``: by default the
+robot's kinematic estimate, the COM above the stance contact point; the true
+height as the named oracle), stance hip for the torso, swing leg by the
 closed-form inverse kinematics of its roll-pitch-prismatic chain. The
 tracked foot point is the sphere foot's centre (``foot_height`` = its
 radius); the contact point is its floor projection. The sphere foot is a
@@ -177,8 +179,9 @@ class BipedRobot(Robot):
     def begin_step(self, stance) -> None:
         """Per-robot columns of the step's stance and swing quantities (fixed within a step).
 
-        One gather from ``sensordata`` (n, 21): COM, COM velocity, stance hip,
-        stance foot, swing hip, swing hip velocity, swing foot; one from qpos
+        One gather from ``sensordata`` (n, 24): COM, COM velocity, stance hip,
+        stance foot, swing hip, swing hip velocity, swing foot, stance foot
+        velocity; one from qpos
         and qvel (n, j): the stance leg's joints; and the permutation taking
         the controller's (n, 4 j) [stance servo, stance motor, swing servo,
         swing motor] to MuJoCo's actuator order.
@@ -197,6 +200,7 @@ class BipedRobot(Robot):
                 cols[0, sw, 0],
                 cols[0, sw, 1],
                 cols[1, sw, 0],
+                cols[1, st, 1],
             ],
             axis=1,
         )
@@ -216,8 +220,7 @@ class BipedRobot(Robot):
         kd_st, kd_sw = self._role_gains[0, :, 1], self._role_gains[1, :, 1]
         rows = ar[:, None]
         qpos, qvel = self.views.qpos, self.views.qvel
-        got = self.views.sensordata[rows, self._gather]  # (n, 21)
-        com_z, com_vz = got[:, 2], got[:, 5]
+        got = self.views.sensordata[rows, self._gather]  # (n, 24)
         hip_st, foot_st, hip_sw, hipv_sw, foot_sw = (
             got[:, 6:9],
             got[:, 9:12],
@@ -225,6 +228,11 @@ class BipedRobot(Robot):
             got[:, 15:18],
             got[:, 18:21],
         )
+        if g.height_signal == "kinematic":  # above the contact point, the sphere's lowest point
+            com_z = got[:, 2] - (foot_st[:, 2] - self.foot_height)
+            com_vz = got[:, 5] - got[:, 23]
+        else:  # the oracle: the true height above the floor
+            com_z, com_vz = got[:, 2], got[:, 5]
         q_st = qpos[rows, self._stance_qpos]  # (n, j), a copy
         qd_st = qvel[rows, self._stance_qvel]
         values = np.empty((n, 4 * nj))  # [stance servo u, stance motor, swing servo u, swing motor]

@@ -22,7 +22,9 @@ J_j = [a_j × (s − o_j); a_j] (a_j, o_j the joint's axis and anchor):
   leg root's motion (v_r, ω_r).
 * **Stance leg**: the foot stays where it landed and the leg root goes
   upright, at the height that holds the COM at z_c: the wanted root pose
-  (x_r + (z_c − z) ẑ, upright) seen from the current root gives the foot a
+  (x_r + (z_c − h) ẑ, upright; h the COM's height above the stance sole,
+  c_z − s_z from the legs' kinematics, by default, or the true c_z with
+  ``gait.height_signal = "oracle"``) seen from the current root gives the foot a
   target in the root's frame, s* = x_r + R_r (s_0 − x_r*), and the same
   DLS step moves the leg to it; the rate moves the root at its horizontal
   velocity, not vertically, without turning.
@@ -668,6 +670,7 @@ class HumanoidRobot(Robot):
         self._kp = np.tile(self._kp_model, (n, 1))
         self._kd = np.tile(self._kd_model, (n, 1))
         self._passive = gait.ankle == "passive"
+        self._oracle_height = gait.height_signal == "oracle"
         self._weight = self.mass * self.gravity  # M g [N]
         self._planted = np.zeros((n, 2, 3))  # where each foot stands (its sole point on the floor) [m]
         self._stance = np.zeros(n, np.intp)
@@ -803,11 +806,14 @@ class HumanoidRobot(Robot):
         jac, lin, sole, sole_rot, q, qd, bias, _ = self._legs(self._roles)
         com, com_vel, root_x, root_rot, root_v, root_w = self._state()
         # stance: the foot where it stands, seen from the root as if the root stood upright at the height
-        # that holds the COM at z_c; swing: the sole at the trajectory's point, flat
+        # that holds the COM at z_c (its height above the stance sole, c_z − s_z, the legs' kinematics;
+        # the oracle: c_z, the true height above the floor); swing: the sole at the trajectory's point, flat
+        stance_sole, swing_sole = sole[:, 0], sole[:, 1]
         offset = self._planted_stance - root_x
         offset[:, 2] -= g.com_height - com[:, 2]
+        if self._oracle_height:
+            offset[:, 2] += stance_sole[:, 2]
         seen = root_x + (root_rot @ offset[..., None])[..., 0]
-        stance_sole, swing_sole = sole[:, 0], sole[:, 1]
         error = self._error  # (robot, [stance, swing] leg, [pose error, rate], task), overwritten in place
         np.subtract(seen, stance_sole, out=error.stance_position)
         np.subtract(target, swing_sole, out=error.swing_position)
