@@ -320,9 +320,18 @@ def test_on_the_g1_online_estimation_tracks_the_speed_the_fixed_lip_misses():
     assert errors["online_robust"] < 0.3 * errors["lip"]
 
 
+_KNOWN_FALL = pytest.mark.xfail(
+    strict=True, reason="the paper's two-step α window: 3 of 20 G1 seeds fall at 0.5 m/s (docs/humanoids.md)"
+)
+_FALL_CASES = [
+    pytest.param(name, method, marks=_KNOWN_FALL if (name, method) == ("g1_v05", "online") else ())
+    for method in ("lip", "online", "online_robust", "online_lag", "alip", "capture_point")
+    for name in ("g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05")
+]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05"])
-@pytest.mark.parametrize("method", ["lip", "online", "online_robust", "online_lag", "alip", "capture_point"])
+@pytest.mark.parametrize(("name", "method"), _FALL_CASES)
 def test_no_lip_family_controller_falls_in_60_steps(name, method):
     s = load_scenario(f"humanoid/{name}")
     log = simulate([s] * 3, method, seeds=[0, 1, 2])
