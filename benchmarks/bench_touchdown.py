@@ -23,9 +23,7 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # before numpy is imported: one core
 
-import argparse  # noqa: E402
 import itertools  # noqa: E402
-import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import timeit  # noqa: E402
@@ -36,6 +34,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _cli import run  # noqa: E402
 from bench_walker import COM_HEIGHT, STEP_TIME, TARGET_VELOCITY, make_case2  # noqa: E402
 from footplace.control import LipPolicy, OnlineEstimationPolicy, StepRecord  # noqa: E402
 
@@ -122,14 +121,5 @@ def report(results):
     return "\n".join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
-    parser.add_argument("--json", action="store_true", help="print the numbers as JSON")
-    args = parser.parse_args()
-    results = measure(args.quick)
-    print(json.dumps(results, indent=2) if args.json else report(results))
-
-
 if __name__ == "__main__":
-    main()
+    run(__doc__, measure, report)

@@ -30,15 +30,18 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # before numpy is imported: one core
 
-import argparse  # noqa: E402
-import json  # noqa: E402
 import math  # noqa: E402
 import random  # noqa: E402
 import statistics  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _cli import run  # noqa: E402
 from footplace.control import LipPolicy, OnlineEstimationPolicy  # noqa: E402
 from footplace.models import GRAVITY, gait_rms, time_constant  # noqa: E402
 from footplace.sensing import SensorChain, noise_std_for_snr  # noqa: E402
@@ -248,14 +251,5 @@ def report(results):
     return "\n".join(lines)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer steps and runs (a smoke run)")
-    parser.add_argument("--json", action="store_true", help="print the numbers as JSON")
-    args = parser.parse_args()
-    results = measure(args.quick)
-    print(json.dumps(results, indent=2) if args.json else report(results))
-
-
 if __name__ == "__main__":
-    main()
+    run(__doc__, measure, report, quick_help="fewer steps and runs (a smoke run)")

@@ -4,7 +4,9 @@ Tier 1 (contracts): configuration errors, non-finite records leave every
 array unchanged, missing entries are skipped per walker. Tier 2 (math): the
 docstring's innovations and gate, the period-one gait as a fixed point, a
 push rejected without touching the estimate while ordinary noisy data is
-accepted, a lasting change accepted after m rejections. Tier 3 (closed
+accepted, a lasting change accepted after m rejections; the cost-saving
+paths (the gate's median, the estimator's large-batch window) give the
+plain computations' numbers bit for bit. Tier 3 (closed
 loop): on the push sweep the gated policy re-settles where online_lag does
 not, and on Cases 2-4 (no pushes) it is online_lag bit for bit.
 """
@@ -18,7 +20,15 @@ import pytest
 
 from _lip_steps import STEP_TIME, lip_records
 from footplace.control import POLICIES, OnlineRobustPolicy, StepRecord, make_policy
+from footplace.control.robust import _median_last_axis
 from footplace.errors import ConfigError, MeasurementError
+from footplace.estimation import (
+    FifoWindow,
+    ScaledFifoWindow,
+    WindowedTikhonov,
+    column_scales,
+    tikhonov_solve,
+)
 from footplace.experiments import build_batch, evaluate, load_scenario
 from footplace.experiments.runner import run_batch
 from footplace.models import end_velocity, periodic_gait, time_constant
@@ -251,6 +261,102 @@ def test_a_change_below_the_floor_is_learned_at_once(rng):
     for record in lip_records(rng, 2, 20, com_height=1.1, noise=1e-4):
         policy.observe(record)
         assert not policy.rejected.any()
+
+
+# -- tier 2: what the cost-saving paths compute is what the plain ones compute ---------------
+
+
+@pytest.mark.parametrize("length", [1, 2, 7, 8, 9])
+def test_the_scale_median_is_numpys_bit_for_bit(rng, length):
+    values = np.abs(rng.normal(size=(40, 2, length))) * 10.0 ** rng.integers(-6, 2, (40, 2, 1))
+    values[3, 0, 0] = np.nan
+    values[5, 1, -1] = np.inf
+    values[7, 0] = 0.0
+    values[9, 1, : length // 2] = np.nan
+    np.testing.assert_array_equal(_median_last_axis(values), np.median(values, axis=-1))
+
+
+def fifo_reference(features, targets, count, row, target, mask, k):
+    """One push into a plain FIFO (the window before row-by-row updates), where ``mask`` holds."""
+    pushed = np.broadcast_to(np.ones(count.shape, bool) if mask is None else mask, count.shape)
+    shifted_f = np.concatenate([features[..., 1:, :], row[..., None, :]], axis=-2)
+    shifted_t = np.concatenate([targets[..., 1:], target[..., None]], axis=-1)
+    return (
+        np.where(pushed[..., None, None], shifted_f, features),
+        np.where(pushed[..., None], shifted_t, targets),
+        np.where(pushed, np.minimum(count + 1, k), count),
+        pushed,
+    )
+
+
+@pytest.mark.parametrize(
+    ("batch", "k", "batch_weights", "parts"),
+    [(1000, 12, False, 1), (3000, 12, True, 2), (1200, 40, False, 3)],
+)
+def test_a_large_window_updated_row_by_row_solves_to_the_same_numbers(rng, batch, k, batch_weights, parts):
+    """A batch past ROWWISE_SIZE keeps its column scales and X_s row by row, moves its rows
+    only every slack + 1 pushes and is solved in parts: every step's θ equals pushing into a
+    plain FIFO and solving eq. (16) afresh, to the last bit, through a gait speeding up (new
+    maxima everywhere), spikes (one window's maximum) that later leave the window, missing
+    records (masks of either shape), and a deep copy of the estimator half-way."""
+    n = 3
+    prior = rng.normal(size=(batch, 2, n))
+    if batch_weights:
+        weights = rng.uniform(0.1, 1.0, (batch, 2, k))
+        reg = rng.uniform(1e-3, 0.1, (batch, 2, n))
+    else:
+        weights = 0.6 * 0.8 ** np.arange(k - 1, -1, -1.0)
+        reg = np.array([[0.1, 0.1, 0.001], [0.1, 0.1, 0.001]])
+    estimator = WindowedTikhonov(prior, weights, reg, min_rows=[1, k // 2])
+    assert isinstance(estimator.window, ScaledFifoWindow)
+    assert len(estimator._parts) == parts
+    features, targets = np.zeros((batch, 2, k, n)), np.zeros((batch, 2, k))
+    count, theta = np.zeros((batch, 2), np.int64), prior.copy()
+    ready_rows = np.broadcast_to([1, k // 2], (batch, 2))
+    for step in range(3 * k + 7):
+        row = rng.normal(size=(batch, 2, n)) * min(step + 1, 5)  # growing, then steady
+        row[..., 2] = 1.0  # the constant column
+        if step % 5 == 2:
+            row[rng.random((batch, 2)) < 0.05] *= 40.0  # a few new maxima, which leave k steps later
+        target = rng.normal(size=(batch, 2))
+        mask = None
+        if step % 4 == 3:
+            mask = rng.random((batch, 1)) < 0.9 if step % 8 == 3 else rng.random((batch, 2)) < 0.5
+        features, targets, count, pushed = fifo_reference(features, targets, count, row, target, mask, k)
+        ready = (count >= ready_rows) & pushed
+        if ready.any():
+            fresh = tikhonov_solve(features, targets, prior, weights, reg)
+            theta = np.where(ready[..., None], fresh, theta)
+        estimator.update_inplace(row, target, mask)
+        if step == 2 * k:
+            estimator = copy.deepcopy(estimator)  # the copy goes on where the original stood
+        np.testing.assert_array_equal(estimator.window.features, features)
+        np.testing.assert_array_equal(estimator.window.targets, targets)
+        scale = column_scales(features)
+        np.testing.assert_array_equal(estimator.window.column_scale, scale)
+        np.testing.assert_array_equal(estimator.window.scaled, features / scale[..., None, :])
+        np.testing.assert_array_equal(estimator.theta, theta)
+    estimator.reset()
+    assert not estimator.window.features.any() and not estimator.window.scaled.any()
+    assert not estimator.window.column_max.any() and (estimator.window.column_scale == 1).all()
+    np.testing.assert_array_equal(estimator.theta, prior)
+
+
+@pytest.mark.parametrize("slack", [1, 3, 8])
+def test_a_window_with_slack_holds_the_rows_of_one_without(rng, slack):
+    plain, roomy = FifoWindow((5, 2), 4, 3), FifoWindow((5, 2), 4, 3, slack=slack)
+    for step in range(30):
+        row, target = rng.normal(size=(5, 2, 3)), rng.normal(size=(5, 2))
+        mask = None if step % 3 else rng.random((5, 2)) < 0.5
+        plain.push_inplace(row, target, mask)
+        roomy.push_inplace(row, target, mask)
+        np.testing.assert_array_equal(roomy.features, plain.features)
+        np.testing.assert_array_equal(roomy.targets, plain.targets)
+        np.testing.assert_array_equal(roomy.count, plain.count)
+    roomy.reset()
+    assert not roomy.features.any() and not roomy.count.any()
+    with pytest.raises(ConfigError):
+        FifoWindow((2,), 3, 3, slack=-1)
 
 
 # -- tier 3: closed loop ---------------------------------------------------------------------

@@ -113,7 +113,7 @@ def trust(combination: NDArray[np.float64]) -> NDArray[np.float64]:
     two models predict equally well, trusts the learned model in full from
     w* = 3/4 and the prior in full below w* = 1/4.
     """
-    return np.clip(2.0 * np.asarray(combination, dtype=float) - 0.5, 0.0, 1.0)
+    return np.minimum(np.maximum(2.0 * np.asarray(combination, dtype=float) - 0.5, 0.0), 1.0)  # clip
 
 
 def blend_weight(
@@ -201,6 +201,7 @@ class AdaptivePolicy(OnlineRobustPolicy):
         o = self.options
         self.blend_forgetting, self.blend_prior = o.blend_forgetting, o.blend_prior
         self._evidence = np.zeros((self.batch, 2, 2))  # [S_rd, S_dd] per stage [(m/s)²]
+        self._sums = np.empty_like(self._evidence)  # scratch: the evidence after the next record
         self.weight = np.ones((self.batch, 2))
         self.integral_gain, self.integral_clip = o.integral_gain, o.integral_clip
         self.integral = np.zeros((self.batch, 2))  # [m/s]
@@ -213,49 +214,43 @@ class AdaptivePolicy(OnlineRobustPolicy):
         self.integral[...] = 0.0
         self._started[...] = False
 
-    @staticmethod
-    def _side_index(side) -> NDArray[np.intp]:
-        """0 for a stance side s ≥ 0 (left, or sagittal), 1 for s < 0."""
-        return (np.asarray(side) < 0).astype(np.intp)
-
     def blended_theta(self) -> NDArray[np.float64]:
         """θ_w = θ0 + w (θ̂ − θ0), ``(n·d, 2, F)``."""
         prior = self.estimator.prior
         return prior + self.weight[..., None] * (self.estimator.theta - prior)
 
     def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
-        present = np.ones(self.batch, dtype=bool) if valid is None else valid
-        rows, targets = self.regression_rows(record)  # scratch: used before the parent's learn
+        rows, targets = self.regression_rows(record)  # (n·d, 2, F), (n·d, 2): scratch, read before the parent
         prior, theta = self.estimator.prior, self.estimator.theta
-        with np.errstate(invalid="ignore", over="ignore"):  # a missing entry may hold anything
-            r0 = (targets - np.sum(rows * prior, axis=-1)) / self._per_velocity  # (n·d, 2)
-            d = np.sum(rows * (theta - prior), axis=-1) / self._per_velocity
-        super().learn(record, valid)
+        # both models on the record, under the previous touchdown's estimate (a missing entry: anything)
+        r0 = (targets - np.add.reduce(rows * prior, axis=-1)) / self._per_velocity  # (n·d, 2) [m/s]
+        d = np.add.reduce(rows * (theta - prior), axis=-1) / self._per_velocity
+        self.learn_rows(rows, targets, valid)  # the parent's gate and estimator
+        present = self._everyone if valid is None else valid
         accepted = present & ~self.rejected
         if not accepted.any():
             self._started |= present
             return
-        lam = self.blend_forgetting
-        with np.errstate(invalid="ignore", over="ignore"):
-            sums = np.stack(
-                [lam * self._evidence[..., 0] + r0 * d, lam * self._evidence[..., 1] + d * d], axis=-1
-            )
+        sums = np.multiply(self._evidence, self.blend_forgetting, out=self._sums)  # λ_w [S_rd, S_dd]
+        sums[..., 0] += r0 * d
+        sums[..., 1] += d * d
         accepted &= np.isfinite(sums).all(axis=(1, 2))  # an absurd record is no evidence
         np.copyto(self._evidence, sums, where=accepted[:, None, None])
-        s_rd, s_dd = self._evidence[..., 0], self._evidence[..., 1]
-        self.weight = trust((s_rd + self.blend_prior) / (s_dd + self.blend_prior))
+        evidence = self._evidence + self.blend_prior  # [S_rd + κ, S_dd + κ]
+        self.weight = trust(evidence[..., 0] / evidence[..., 1])
         if record.target_velocity is not None:
             self._integrate(record, accepted)
         self._started |= present
 
     def _integrate(self, record: StepRecord, accepted: NDArray[np.bool_]) -> None:
-        with np.errstate(invalid="ignore", over="ignore"):
-            error = record.velocity_final - self.target_gain * record.target_velocity
-        error = np.clip(error, -self.integral_clip, self.integral_clip)
-        side = np.zeros(self.batch) if record.stance_side is None else record.stance_side
-        rows, cols = np.arange(self.batch), self._side_index(np.broadcast_to(side, (self.batch,)))
+        error = record.velocity_final - self.target_gain * record.target_velocity
+        error = np.minimum(np.maximum(error, -self.integral_clip), self.integral_clip)  # clip to ±e_max
         update = accepted & self._started & np.isfinite(error)
-        self.integral[rows[update], cols[update]] += error[update]
+        if not update.any():
+            return
+        side = record.stance_side  # s_m per folded entry, (n·d,)
+        right = np.zeros(self.batch, dtype=bool) if side is None else side < 0  # I_s's column: s < 0
+        self.integral[update, right[update].astype(np.intp)] += error[update]
 
     def current_alpha(self) -> NDArray[np.float64]:
         return self.blended_theta()[:, 0, :3]
@@ -266,7 +261,8 @@ class AdaptivePolicy(OnlineRobustPolicy):
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        next_side = self._side_index(-np.broadcast_to(self.plan_side, (self.batch,)))
-        integral = self.integral[np.arange(self.batch), next_side]
-        correction = self.weight.mean(axis=1) * self.integral_gain * integral  # w̄ k_I I_{−s_n}
+        integral = np.where(self.plan_side > 0, self.integral[:, 1], self.integral[:, 0])  # I_{−s_n}
+        weight = self.weight
+        mean_weight = (weight[:, 0] + weight[:, 1]) / 2  # w̄
+        correction = mean_weight * self.integral_gain * integral  # w̄ k_I I_{−s_n}
         return self.place_with(self.blended_theta(), x0, v0, self.target_gain * vd - correction)

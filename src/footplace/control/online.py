@@ -167,8 +167,17 @@ class OnlineEstimationPolicy(Policy):
 
     def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
         rows, targets = self.regression_rows(record)
-        mask = None if valid is None else valid[:, None]
-        self.estimator.update_inplace(rows, targets, mask)
+        self.learn_rows(rows, targets, valid)
+
+    def learn_rows(
+        self, rows: NDArray[np.float64], targets: NDArray[np.float64], valid: NDArray[np.bool_] | None
+    ) -> None:
+        """Learn from one record given as its regression rows (:meth:`regression_rows`).
+
+        Pushes both stages' rows into the windows and re-solves eq. (16);
+        entries where ``valid`` is False are left as they are.
+        """
+        self.estimator.update_inplace(rows, targets, None if valid is None else valid[:, None])
 
     def place(
         self, x0: NDArray[np.float64], v0: NDArray[np.float64], vd: NDArray[np.float64]

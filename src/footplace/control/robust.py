@@ -153,6 +153,8 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
         self._scale_count = np.zeros(self.batch, dtype=np.int64)
         self.rejections = np.zeros(self.batch, dtype=np.int64)
         self.rejected = np.zeros(self.batch, dtype=bool)
+        self._everyone = np.ones(self.batch, dtype=bool)  # present: a record without missing entries
+        self._everyone.flags.writeable = False
 
     def forget(self) -> None:
         super().forget()
@@ -163,37 +165,73 @@ class OnlineRobustPolicy(OnlineRlsPolicy):
 
     def innovations(self, record: StepRecord) -> NDArray[np.float64]:
         """|r_α|, |r_β| of a folded ``record`` under the current estimate, ``(n·d, 2)`` [m/s]."""
-        rows, targets = self.regression_rows(record)  # (n, 2, 3), (n, 2)
-        residual = targets - np.sum(rows * self.estimator.theta, axis=-1)  # [r_α, r_β]
-        return np.abs(residual) / self._per_velocity
+        return self._innovations(*self.regression_rows(record))
+
+    def _innovations(self, rows: NDArray[np.float64], targets: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`innovations` of a record given as its rows ``(n·d, 2, F)`` and targets ``(n·d, 2)``."""
+        residual = targets - np.add.reduce(rows * self.estimator.theta, axis=-1)  # [r_α, r_β]
+        return np.divide(np.abs(residual, out=residual), self._per_velocity, out=residual)
 
     def gate(self) -> NDArray[np.float64]:
         """Current gates γ_α, γ_β per folded entry, ``(n·d, 2)`` [m/s]; inf where not yet armed."""
-        sigma = MAD_TO_SIGMA * np.median(self._scale_window, axis=-1)  # (n, 2)
+        sigma = MAD_TO_SIGMA * _median_last_axis(self._scale_window)  # (n, 2)
         gate = np.maximum(self.gate_sigmas * sigma, self.gate_floor)
         armed = self._scale_count >= self.scale_window
         return np.where(armed[:, None], gate, np.inf)
 
-    def learn(self, record: StepRecord, valid: NDArray[np.bool_] | None) -> None:
-        present = np.ones(self.batch, dtype=bool) if valid is None else valid
-        with np.errstate(invalid="ignore"):  # a missing entry may hold a non-finite value
-            innovation = self.innovations(record)  # (n, 2)
-        innovation = np.where(present[:, None], innovation, 0.0)
+    def learn_rows(
+        self, rows: NDArray[np.float64], targets: NDArray[np.float64], valid: NDArray[np.bool_] | None
+    ) -> None:
+        """Gate the record (its innovations against :meth:`gate`), then learn from what it accepts."""
+        innovation = self._innovations(rows, targets)  # (n, 2); a missing entry may hold anything
+        if valid is not None:
+            innovation[~valid] = 0.0
         gate = self.gate()
-        inside = np.all(innovation <= gate, axis=-1)  # (n,)
+        inside = (innovation <= gate).all(axis=-1)  # (n,)
+        accept = self._count_rejections(inside, valid)
+        window = self._scale_window  # (n, 2, scale_window), newest last
+        if valid is None:
+            window[..., :-1] = window[..., 1:]
+            np.minimum(innovation, gate, out=window[..., -1])
+            self._scale_count += 1
+        else:
+            shifted = np.concatenate([window[..., 1:], np.minimum(innovation, gate)[..., None]], axis=-1)
+            np.copyto(window, shifted, where=valid[:, None, None])
+            self._scale_count += valid
+        if accept is None:
+            super().learn_rows(rows, targets, None)
+        elif accept.any():
+            super().learn_rows(rows, targets, accept)
+
+    def _count_rejections(
+        self, inside: NDArray[np.bool_], valid: NDArray[np.bool_] | None
+    ) -> NDArray[np.bool_] | None:
+        """Update :attr:`rejections` and :attr:`rejected`; the accepted entries, None for all of them."""
+        if valid is None and inside.all():  # the usual record: every entry present and inside its gate
+            self.rejections[...] = 0
+            self.rejected[...] = False
+            return None
+        present = self._everyone if valid is None else valid
         accept = present & (inside | (self.rejections >= self.max_rejections))
         reject = present & ~accept
-
-        self.rejections[present & inside] = 0
-        self.rejections[reject] += 1
+        # a record inside its gate ends a run of rejections; a rejected one extends it
+        self.rejections[...] = np.where(present & inside, 0, self.rejections + reject)
         np.copyto(self.rejected, reject, where=present)
-        shifted = np.concatenate(
-            [self._scale_window[..., 1:], np.minimum(innovation, gate)[..., None]], axis=-1
-        )  # (n, 2, scale_window)
-        np.copyto(self._scale_window, shifted, where=present[:, None, None])
-        self._scale_count += present
+        return None if accept.all() else accept
 
-        if accept.all():
-            super().learn(record, None)
-        elif accept.any():
-            super().learn(record, accept)
+
+def _median_last_axis(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.median(values, axis=-1)``, the same numbers, for a short last axis.
+
+    The mean of the two middle values of the sorted axis (the middle one for
+    an odd length), NaN where the axis holds a NaN, as :func:`numpy.median`
+    computes it; one sort costs a fraction of its calls on small arrays.
+    """
+    ordered = np.sort(values, axis=-1)
+    half = ordered.shape[-1] // 2
+    if ordered.shape[-1] % 2:
+        median = ordered[..., half]
+    else:
+        median = (ordered[..., half - 1] + ordered[..., half]) / 2
+    nan = np.isnan(ordered[..., -1])  # a NaN sorts last
+    return np.where(nan, np.nan, median) if nan.any() else median
