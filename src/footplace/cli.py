@@ -36,7 +36,7 @@ import sys
 import time
 from pathlib import Path
 
-from footplace import __version__
+from footplace import __version__, _fork
 from footplace._outputs import OutputFiles, OutputFolder, check_output_path
 from footplace.errors import ConfigError, FootplaceError, UnknownNameError
 
@@ -63,22 +63,30 @@ def _reproduce(args) -> int:
         from footplace.plots import write_figure_3d, write_figures
 
         start = time.perf_counter()
-        table = run_table_one(trace=True)
-        table3d = run_table_3d()
-        files = out.write(
-            lambda stage: (
-                table.write(stage)
-                + write_figures(table, stage, fmt=args.format)
-                + table3d.write(stage)
-                + [write_figure_3d(table3d, stage, fmt=args.format)]
-            )
-        )
+        tables = {}
+
+        def write_3d(stage):
+            table3d = run_table_3d()
+            return table3d, table3d.write(stage) + [write_figure_3d(table3d, stage, fmt=args.format)]
+
+        def write(stage):  # the 3D table on the second core while Table I runs here
+            three_d = _fork.start(lambda: write_3d(stage))
+            try:
+                table = run_table_one(trace=True)
+                files = table.write(stage) + write_figures(table, stage, fmt=args.format)
+            except BaseException:
+                three_d.cancel()
+                raise
+            tables["one"], (tables["3d"], files_3d) = table, three_d.result()
+            return files + files_3d
+
+        files = out.write(write)
     finally:
         out.discard()
     print("Table I reproduced (measured = what the robot's sensors report; true = ground truth):\n")
-    print(table.to_markdown())
+    print(tables["one"].to_markdown())
     print("The four cases on the 3D LIP walker, per axis:\n")
-    print(table3d.to_markdown())
+    print(tables["3d"].to_markdown())
     print(f"wrote {', '.join(str(f) for f in files)} in {time.perf_counter() - start:.2f} s")
     return 0
 

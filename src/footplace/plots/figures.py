@@ -14,7 +14,6 @@ Rendered with matplotlib's Agg backend (no display needed); figures are
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -24,6 +23,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
+from footplace._fork import start  # noqa: E402
 from footplace.errors import ConfigError  # noqa: E402
 from footplace.experiments import TableOne  # noqa: E402
 from footplace.models import nominal_alpha, nominal_beta  # noqa: E402
@@ -339,24 +339,17 @@ def _render_on_two_cores(render, first, second):
     """``render(first)`` in a forked child while this process does ``render(second)``.
 
     Rendering is matplotlib-bound and single-threaded; on a POSIX machine with
-    more than one core a fork (no re-import, no pickling) halves the wall time.
-    Elsewhere both halves render here. A failed child is re-done here.
+    more than one core a fork (no re-import, no pickling) halves the wall time
+    (:mod:`footplace._fork`: elsewhere both halves render here, and a failed
+    child's half is re-done here).
     """
-    if not hasattr(os, "fork") or (os.cpu_count() or 1) < 2:
-        render(first + second)
-        return
-    pid = os.fork()
-    if pid == 0:  # the child: render, then leave without running the parent's cleanup
-        code = 0
-        try:
-            render(first)
-        except BaseException:  # noqa: BLE001 - any failure is reported by the exit code
-            code = 1
-        os._exit(code)
-    render(second)
-    _, status = os.waitpid(pid, 0)
-    if os.waitstatus_to_exitcode(status) != 0:
-        render(first)
+    child = start(lambda: render(first))
+    try:
+        render(second)
+    except BaseException:
+        child.cancel()
+        raise
+    child.result()
 
 
 # -- one run (``footplace simulate --plot``) ------------------------------------
