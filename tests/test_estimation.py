@@ -8,7 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from footplace.errors import ConfigError
-from footplace.estimation import FifoWindow, WindowedTikhonov, step_weights, tikhonov_solve
+from footplace.estimation import (
+    FifoWindow,
+    ScaledFifoWindow,
+    WindowedTikhonov,
+    column_scales,
+    step_weights,
+    tikhonov_solve,
+)
+from footplace.estimation.window import ROWWISE_SIZE
 from footplace.models import nominal_alpha, nominal_beta
 
 PAPER_REG = np.array([0.1, 0.1, 0.001])  # diag(Q1) = diag(Q2)
@@ -416,3 +424,96 @@ def test_windowed_tikhonov_validation(kwargs, field):
     with pytest.raises(ConfigError) as info:
         WindowedTikhonov(**args)
     assert info.value.field == field
+
+
+# -- the column scales, a window's slack and reset, the large-batch window ------------------------
+
+
+def test_column_scales_are_the_column_maxima_and_one_for_an_all_zero_column():
+    features = np.array([[[0.0, -3.0, 2e-200], [0.0, 1.0, -5e-200]]])  # (1, 2, 3): column 0 all zero
+    np.testing.assert_array_equal(column_scales(features), [[1.0, 3.0, 5e-200]])
+
+
+@pytest.mark.parametrize("slack", [-1, True, 1.5, "2"])
+def test_fifo_window_slack_must_be_a_non_negative_integer(slack):
+    with pytest.raises(ConfigError) as info:
+        FifoWindow((2,), 3, 3, slack=slack)
+    assert info.value.field == "slack"
+    assert info.value.value is slack
+
+
+@pytest.mark.parametrize("slack", [0, 2])
+def test_a_reset_window_fills_like_a_new_one(rng, slack):
+    """After reset a window (k = 4, with and without slack) takes rows exactly as a fresh one."""
+    used, fresh = FifoWindow((3,), 4, 2, slack=slack), FifoWindow((3,), 4, 2, slack=slack)
+    for _ in range(5):
+        used.push_inplace(rng.normal(size=(3, 2)), rng.normal(size=3))
+    used.reset()
+    for _ in range(7):
+        row, target = rng.normal(size=(3, 2)), rng.normal(size=3)
+        used.push_inplace(row, target)
+        fresh.push_inplace(row, target)
+        np.testing.assert_array_equal(used.features, fresh.features)
+        np.testing.assert_array_equal(used.targets, fresh.targets)
+        np.testing.assert_array_equal(used.count, fresh.count)
+
+
+def test_a_scaled_window_rescales_a_window_whose_every_column_changed(rng):
+    """No constant column: a push that changes every column scale of some windows (and none of
+    the others) leaves X_s = X S⁻¹ exactly, through maxima arriving and leaving, masks and reset."""
+    window = ScaledFifoWindow((6,), 3, 2, slack=2)
+    for step in range(20):
+        row = rng.normal(size=(6, 2))
+        row[step % 6] *= 50.0  # one window's every column gets a new maximum, which leaves 3 pushes later
+        mask = None if step % 4 else np.arange(6) % 2 == 0
+        window.push_inplace(row, rng.normal(size=6), mask)
+        scale = column_scales(window.features)
+        np.testing.assert_array_equal(window.column_max, np.max(np.abs(window.features), axis=-2))
+        np.testing.assert_array_equal(window.column_scale, scale)
+        np.testing.assert_array_equal(window.scaled, window.features / scale[..., None, :])
+    window.reset()
+    assert not window.scaled.any() and not window.column_max.any() and (window.column_scale == 1).all()
+
+
+@pytest.mark.parametrize(("batch", "rowwise"), [(5461, False), (5462, True)])  # k·n = 12: 65532, 65544
+def test_only_a_batch_of_more_than_rowwise_size_entries_keeps_a_scaled_window(batch, rowwise):
+    estimator = WindowedTikhonov(np.zeros((batch, 3)), step_weights(4), PAPER_REG)
+    assert isinstance(estimator.window, ScaledFifoWindow) is rowwise
+
+
+def test_rowwise_size_boundary_is_inclusive():
+    batch = ROWWISE_SIZE // 16  # k = n = 4: exactly ROWWISE_SIZE entries, not more
+    estimator = WindowedTikhonov(np.zeros((batch, 4)), step_weights(4), np.full(4, 0.1))
+    assert type(estimator.window) is FifoWindow
+
+
+@pytest.mark.parametrize("per_walker", [False, True])
+def test_a_large_batch_solved_in_parts_takes_each_parts_own_weights(rng, per_walker):
+    """Batch (1200, 1): weights and reg of shape (1, 1, ·) (shared) or (1200, 1, ·) (per walker)
+    over 2 parts give, push by push, the numbers of one tikhonov_solve of the whole batch."""
+    batch, k, n = 1200, 40, 3
+    lead = batch if per_walker else 1
+    prior = rng.normal(size=(batch, 1, n))
+    weights = rng.uniform(0.1, 1.0, (lead, 1, k))
+    reg = rng.uniform(1e-3, 0.1, (lead, 1, n))
+    estimator = WindowedTikhonov(prior, weights, reg, min_rows=1)
+    assert isinstance(estimator.window, ScaledFifoWindow) and len(estimator._parts) == 2
+    for _ in range(3):
+        row = rng.normal(size=(batch, 1, n))
+        estimator.update_inplace(row, rng.normal(size=(batch, 1)))
+        window = estimator.window
+        expected = tikhonov_solve(window.features, window.targets, prior, weights, reg)
+        np.testing.assert_array_equal(estimator.theta, expected)
+
+
+def test_a_scaled_window_rescales_when_most_windows_get_new_maxima(rng):
+    """15 of 16 windows get a new maximum in every column at every push (a gait speeding up), one
+    stays slow: X_s = X S⁻¹ exactly, in the windows whose scales all changed and in the one."""
+    window = ScaledFifoWindow((16,), 3, 2, slack=2)
+    for step in range(12):
+        row = 2.0**step * rng.uniform(1.0, 1.5, (16, 2)) * rng.choice([-1.0, 1.0], (16, 2))
+        row[0] = rng.uniform(0.1, 0.2, 2)
+        window.push_inplace(row, rng.normal(size=16))
+        scale = column_scales(window.features)
+        np.testing.assert_array_equal(window.column_scale, scale)
+        np.testing.assert_array_equal(window.scaled, window.features / scale[..., None, :])

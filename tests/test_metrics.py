@@ -1,5 +1,7 @@
 """Metrics: settle time, recovery after command changes and pushes."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,72 @@ def test_the_recovery_table_counts_every_push_once_and_writes_no_nan(tmp_path):
     assert sorted(f.name for f in files) == ["recovery.csv", "recovery.json", "recovery.md"]
     assert "NaN" not in (tmp_path / "recovery.json").read_text()
     json.loads((tmp_path / "recovery.json").read_text())
+
+
+# -- per-event recoveries: order, kinds, falls, the JSON form ---------------------------------------
+
+
+def _steady_log(steps=30):
+    """A deadbeat LIP run of case1 (exact: zero true error at every step end)."""
+    return simulate(load_scenario("case1").with_overrides([f"walker.steps={steps}"]), "lip")
+
+
+def _with_target(log, target, error=0.0):
+    """``log`` commanding ``target`` ``(steps, n, d)``, its end velocities ``target`` plus ``error``."""
+    velocity = target + np.broadcast_to(error, target.shape)
+    return dataclasses.replace(
+        log, target_velocity=target, velocity_final=velocity, measured_velocity_final=velocity
+    )
+
+
+def test_recoveries_are_in_time_order_a_ramp_is_one_command_event_and_to_dict_names_them():
+    from footplace.experiments import Outcome, recoveries
+
+    log = _steady_log()
+    target = log.target_velocity.copy()
+    for s in (20, 21, 22):  # a three-step ramp: one command change, from the start of its last step
+        target[s:] += 0.1
+    error = np.zeros(30)
+    error[22] = 0.05  # the ramp's end is off for one step: recovered at the end of step 23 (12 s)
+    log = _with_target(log, target, error[:, None, None])
+    got = recoveries(log, [[5.1]])  # a push in step 10, before the command change
+    assert [(r.walker, r.kind, r.step, r.outcome) for r in got] == [
+        (0, "push", 10, Outcome.RECOVERED),
+        (0, "command", 22, Outcome.RECOVERED),
+    ]
+    assert [r.time for r in got] == [5.1, pytest.approx(11.0)]
+    assert got[0].duration == pytest.approx(5.5 - 5.1) and got[1].duration == pytest.approx(12.0 - 11.0)
+    assert got[0].to_dict() == {
+        "kind": "push",
+        "time": 5.1,
+        "step": 10,
+        "outcome": "recovered",
+        "duration": got[0].duration,
+    }
+    failed = recoveries(_with_target(log, target, 0.05), [[5.1]])  # never back in the band
+    assert [r.to_dict()["outcome"] for r in failed] == ["interrupted", "failed"]
+
+
+def test_a_fall_ends_the_recovery_it_happens_in_and_never_the_one_before():
+    from footplace.experiments import Outcome, recoveries
+
+    log = _steady_log()
+    error = np.zeros(30)
+    error[10:] = 0.05  # never recovers
+    log = _with_target(log, log.target_velocity, error[:, None, None])
+    pushes = [[5.1, 8.1]]  # [s]: in steps 10 and 16
+
+    def fell_in(step):
+        status = log.status.copy()
+        status[step:] = 1
+        return recoveries(dataclasses.replace(log, status=status), pushes)
+
+    in_step = fell_in(16)  # the step of push 2: push 1 was interrupted, push 2 ends in the fall
+    assert [r.outcome for r in in_step] == [Outcome.INTERRUPTED, Outcome.FELL]
+    assert in_step[1].duration == pytest.approx(8.5 - 8.1)  # to the end of the step it fell in
+    later = fell_in(18)
+    assert later[1].outcome == Outcome.FELL and later[1].duration == pytest.approx(9.5 - 8.1)
+    first = recoveries(dataclasses.replace(log, status=np.ones_like(log.status)), [[0.2]])
+    assert [(r.outcome, r.step) for r in first] == [(Outcome.FELL, 0)]  # fell in step 0
+    assert first[0].duration == pytest.approx(0.5 - 0.2)
+    assert first[0].to_dict()["outcome"] == "fell"
