@@ -660,11 +660,19 @@ _HUMANOID_SHARED = (
 )
 """A humanoid scenario's defaults from its robot spec: (section, key, spec field)."""
 
-_BIPED_FOLLOWERS = {
+_GAIT_SHARED = ("com_height", "step_time")
+"""The walker's values a MuJoCo gait holds too (``walker.KEY`` = ``gait.KEY``)."""
+
+_GAIT_FOLLOWERS = {
     "walker.com_height": ("gait.com_height", "model.com_height"),
     "gait.com_height": ("walker.com_height",),
     "walker.step_time": ("gait.step_time",),
     "gait.step_time": ("walker.step_time",),
+}
+"""Every MuJoCo scenario's filled values: a key → the keys it fills."""
+
+_BIPED_FOLLOWERS = {
+    **_GAIT_FOLLOWERS,
     "walker.dt": ("biped.timestep",),
     "biped.timestep": ("walker.dt",),
 }
@@ -675,10 +683,7 @@ _HUMANOID_FOLLOWERS = {
     "humanoid.step_time": ("walker.step_time",),
     "humanoid.step_width": ("walker.step_width",),
     "humanoid.timestep": ("walker.dt", "gait.control_period"),
-    "walker.com_height": ("gait.com_height", "model.com_height"),
-    "gait.com_height": ("walker.com_height",),
-    "walker.step_time": ("gait.step_time",),
-    "gait.step_time": ("walker.step_time",),
+    **_GAIT_FOLLOWERS,
 }
 """A humanoid scenario's filled values (:func:`_mujoco_shared_values`): a key → the keys it fills."""
 
@@ -781,7 +786,7 @@ def _mujoco_shared_values(data: dict, source: str = "<dict>") -> dict:
         del tables["biped"]
         for section, key, spec_key in _HUMANOID_SHARED:
             default = getattr(spec, spec_key)
-            if key in ("com_height", "step_time"):  # the gait's value, else the robot's
+            if key in _GAIT_SHARED:  # the gait's value, else the robot's
                 default = tables["gait"].get(key, default)
             tables[section].setdefault(key, default)
         if tables["walker"]["dt"] != spec.timestep:
@@ -791,7 +796,7 @@ def _mujoco_shared_values(data: dict, source: str = "<dict>") -> dict:
                 f"must equal humanoid.timestep={spec.timestep} (the robot's)",
             )
         gait = tables["gait"]
-        for key in ("com_height", "step_time"):
+        for key in _GAIT_SHARED:
             gait.setdefault(key, tables["walker"][key])
         gait.setdefault("control_period", spec.timestep)
         gait.setdefault("reach", HUMANOID_REACH)
@@ -822,9 +827,9 @@ def _shared_origins(data: dict) -> dict[str, str]:
     if _HUMANOID in data:  # the walker's value is the gait's, else the robot spec's
         for section, key, spec_key in _HUMANOID_SHARED:
             if key not in tables[section]:
-                given = key in ("com_height", "step_time") and key in tables["gait"]
+                given = key in _GAIT_SHARED and key in tables["gait"]
                 origins[f"{section}.{key}"] = f"gait.{key}" if given else f"{_HUMANOID}.{spec_key}"
-        for key in ("com_height", "step_time"):
+        for key in _GAIT_SHARED:
             if key not in tables["gait"]:
                 origins[f"gait.{key}"] = origins.get(f"walker.{key}", f"walker.{key}")
         if "control_period" not in tables["gait"]:
@@ -944,7 +949,7 @@ def _check_humanoid(scenario: Scenario) -> None:
             reach=HUMANOID_REACH,
         )
         object.__setattr__(scenario, "gait", gait)
-    for key in ("com_height", "step_time"):
+    for key in _GAIT_SHARED:
         if getattr(gait, key) != getattr(walker, key):
             raise ConfigError(
                 f"gait.{key}", getattr(gait, key), f"must equal walker.{key}={getattr(walker, key)}"

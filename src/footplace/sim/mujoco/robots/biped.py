@@ -87,6 +87,7 @@ class BipedRobot(Robot):
 
     def attach(self, views: BatchViews, gait: GaitSpec) -> None:
         self.views, self.gait = views, gait
+        self._oracle_height = gait.height_signal == "oracle"
         lay, s = self.layout, self.spec
         b = views.batch
         n = self.n = views.qpos.shape[0]
@@ -228,11 +229,11 @@ class BipedRobot(Robot):
             got[:, 15:18],
             got[:, 18:21],
         )
-        if g.height_signal == "kinematic":  # above the contact point, the sphere's lowest point
+        if self._oracle_height:  # the true height above the floor
+            com_z, com_vz = got[:, 2], got[:, 5]
+        else:  # the kinematic estimate: above the contact point, the sphere's lowest point
             com_z = got[:, 2] - (foot_st[:, 2] - self.foot_height)
             com_vz = got[:, 5] - got[:, 23]
-        else:  # the oracle: the true height above the floor
-            com_z, com_vz = got[:, 2], got[:, 5]
         q_st = qpos[rows, self._stance_qpos]  # (n, j), a copy
         qd_st = qvel[rows, self._stance_qvel]
         values = np.empty((n, 4 * nj))  # [stance servo u, stance motor, swing servo u, swing motor]

@@ -25,7 +25,8 @@ J_j = [a_j × (s − o_j); a_j] (a_j, o_j the joint's axis and anchor):
   (x_r + (z_c − h) ẑ, upright; h the COM's height above the stance sole,
   c_z − s_z from the legs' kinematics, by default, or the true c_z with
   ``gait.height_signal = "oracle"``) seen from the current root gives the foot a
-  target in the root's frame, s* = x_r + R_r (s_0 − x_r*), and the same
+  target in the root's frame, s* = x_r + R_r (s_0 − x_r*) (s_0: where the
+  sole landed, at its current height s_z), and the same
   DLS step moves the leg to it; the rate moves the root at its horizontal
   velocity, not vertically, without turning.
 * **Stance ankle** (``gait.ankle``): ``"passive"``, no stiffness and
