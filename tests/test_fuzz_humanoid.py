@@ -142,6 +142,7 @@ VALUES = {
         {"left": [0, 0, -0.035], "right": [0, 0]},
         [0.0, "a", 0.0],
     ],
+    "integrator": ["euler", "rk4", "EULER", "Implicit", "", "implicitfast ", 0, 1.5, None, ["implicit"]],
     "sole_quat": [
         [0.0, 0.0, 0.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],
@@ -209,6 +210,7 @@ PLAUSIBLE = {
         {"left": [0.0, 0.0, -0.035], "right": [0.02, 0.0, -0.035]},
     ],
     "sole_quat": [[1.0, 0.0, 0.0, 0.0], [0.9962, 0.0, 0.0872, 0.0], [0.9962, 0.0, 0.0, 0.0872]],  # 10°
+    "integrator": ["implicitfast", "implicit"],
     "start": [
         {**START, KNEE: 1.0, "right_knee_joint": 1.0},
         {KNEE: 0.7, "right_knee_joint": 0.7},

@@ -1,4 +1,4 @@
-"""Menagerie humanoids (Unitree G1, Booster T1) from a robot spec, walked by the whole-body controller.
+"""Menagerie humanoids (Unitree G1, Booster T1, Berkeley Humanoid) from a spec, walked by the controller.
 
 Contracts: a spec that names what the model lacks, a 5-joint leg, a missing
 extra are one-line errors before any simulation. Physics: the start stands
@@ -38,6 +38,17 @@ from footplace.sim.mujoco.robots.humanoid_spec import (  # noqa: E402
 )
 
 G1 = load_humanoid_spec("g1")
+WALKS = (
+    "g1_inplace",
+    "g1_v03",
+    "g1_v05",
+    "t1_inplace",
+    "t1_v03",
+    "t1_v05",
+    "berkeley_inplace",
+    "berkeley_v03",
+)
+"""The shipped scenarios of each robot in place and at its speeds, where no LIP-family controller may fall."""
 
 
 def named(error):
@@ -71,20 +82,8 @@ def backend(spec=G1, n=1, signal="alip", **gait):
 
 
 def test_the_shipped_specs_and_scenarios():
-    assert {"g1", "t1"} <= set(list_humanoids())
-    for name in (
-        "g1_inplace",
-        "g1_v03",
-        "g1_v05",
-        "t1_inplace",
-        "t1_v03",
-        "t1_v05",
-        "g1_height_p10",
-        "g1_noise40",
-        "g1_push_fwd",
-        "g1_push_lat",
-        "g1_speed_steps",
-    ):
+    assert {"g1", "t1", "berkeley"} <= set(list_humanoids())
+    for name in (*WALKS, "g1_height_p10", "g1_noise40", "g1_push_fwd", "g1_push_lat", "g1_speed_steps"):
         s = load_scenario(f"humanoid/{name}")
         assert s.humanoid is not None and s.walker.axes == 2 and s.robot.velocity_signal == "alip"
         assert s.walker.initial_velocity_jitter > 0  # per-seed variation
@@ -130,6 +129,8 @@ def test_h1s_five_joint_legs_are_refused_in_one_line():
         ({"robot": "g1", "swing_kp": "stiff"}, "humanoid.swing_kp"),
         ({"robot": "g3"}, "humanoid.robot"),
         ({"robot": "g1", "timestep": 0.05}, "humanoid.timestep"),
+        ({"robot": "g1", "integrator": "euler"}, "humanoid.integrator"),
+        ({"robot": "g1", "integrator": 3}, "humanoid.integrator"),
     ],
 )
 def test_bad_spec_fields_name_themselves(table, field):
@@ -308,16 +309,39 @@ def test_a_robots_numbers_do_not_depend_on_its_batch_mates():
 # ---------------------------------------------------------------- closed loop
 
 
-def test_on_the_g1_online_estimation_tracks_the_speed_the_fixed_lip_misses():
-    s = load_scenario("humanoid/g1_v03").with_overrides(["walker.steps=24"])
+def sagittal_errors(name, methods):
+    """Each method's mean |ẋ − 0.3| over the last 8 of 24 steps of ``humanoid/NAME``, seed 0 [m/s]."""
+    s = load_scenario(f"humanoid/{name}").with_overrides(["walker.steps=24"])
     errors = {}
-    for method in ("lip", "online_robust"):
+    for method in methods:
         log = simulate([s], method, seeds=[0])
         assert not log.fallen[0], method
-        v = log.velocity_final[-8:, 0, 0]
-        errors[method] = float(np.abs(v - 0.3).mean())
+        errors[method] = float(np.abs(log.velocity_final[-8:, 0, 0] - 0.3).mean())
+    return errors
+
+
+def test_on_the_g1_online_estimation_tracks_the_speed_the_fixed_lip_misses():
+    errors = sagittal_errors("g1_v03", ("lip", "online_robust"))
     assert errors["lip"] > 0.05  # measured 0.077 (60 steps, 20 seeds: docs/humanoids.md)
     assert errors["online_robust"] < 0.3 * errors["lip"]
+
+
+def test_the_spec_replaces_a_models_explicit_integrator():
+    """Berkeley Humanoid's MJCF integrates with Euler: the joint PD's damping would be explicit."""
+    import mujoco
+
+    plain = mujoco.MjModel.from_xml_path(str(load_humanoid_spec("berkeley").model_path()))
+    assert plain.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    model, _ = compile_humanoid(load_humanoid_spec("berkeley"))
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    model, _ = compile_humanoid(load_humanoid_spec("berkeley", {"integrator": "implicit"}))
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
+
+
+def test_on_the_berkeley_humanoid_the_fixed_lip_walks_at_a_third_of_the_target_and_online_tracks_it():
+    errors = sagittal_errors("berkeley_v03", ("lip", "online"))
+    assert errors["lip"] > 0.15  # measured 0.19 (60 steps, 20 seeds: docs/humanoids.md)
+    assert errors["online"] < 0.2 * errors["lip"]
 
 
 _KNOWN_FALL = pytest.mark.xfail(
@@ -326,7 +350,7 @@ _KNOWN_FALL = pytest.mark.xfail(
 _FALL_CASES = [
     pytest.param(name, method, marks=_KNOWN_FALL if (name, method) == ("g1_v05", "online") else ())
     for method in ("lip", "online", "online_robust", "online_lag", "alip", "capture_point")
-    for name in ("g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05")
+    for name in WALKS
 ]
 
 
@@ -336,6 +360,18 @@ def test_no_lip_family_controller_falls_in_60_steps(name, method):
     s = load_scenario(f"humanoid/{name}")
     log = simulate([s] * 3, method, seeds=[0, 1, 2])
     assert not log.fallen.any(), (name, method, log.fall_step)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="the estimators that learn from step one fit the Berkeley Humanoid's start transient: "
+    "3 of 20 seeds fall at 0.3 m/s (docs/humanoids.md)",
+)
+def test_online_robust_survives_the_berkeley_humanoids_start_at_0p3():
+    s = load_scenario("humanoid/berkeley_v03")
+    log = simulate([s] * 3, "online_robust", seeds=[5, 10, 19])
+    assert not log.fallen.any(), log.fall_step
 
 
 # ---------------------------------------------------------------- a model footplace does not ship

@@ -337,7 +337,17 @@ def _check_tables(model, spec: HumanoidSpec) -> None:
             raise ConfigError(field, spec.torque_limits[name], "limits a joint without an actuator")
 
 
-_MODEL_FIELDS = ("model", "base", "left_leg", "right_leg", "sole", "sole_quat", "timestep", "source")
+_MODEL_FIELDS = (
+    "model",
+    "base",
+    "left_leg",
+    "right_leg",
+    "sole",
+    "sole_quat",
+    "timestep",
+    "integrator",
+    "source",
+)
 """The spec's fields its compiled model depends on (the others are checked against it)."""
 
 
@@ -428,6 +438,7 @@ def _compiled(spec: HumanoidSpec, path: str):
         mjspec.add_sensor(name=f"fp_{name}", type=kind, objtype=objtype, objname=objname)
     model = mjspec.compile()
     model.opt.timestep = spec.timestep
+    model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{spec.integrator.upper()}")
     layout = _Layout(model, spec, feet, root, base)
     layout.highest_com = highest
     data = mujoco.MjData(model)
