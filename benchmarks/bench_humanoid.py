@@ -124,7 +124,7 @@ def bare(spec, n, ticks):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--robot", default="g1", help="a shipped robot spec (g1, t1)")
+    parser.add_argument("--robot", default="g1", help="a shipped robot spec (g1, t1, berkeley)")
     parser.add_argument("--quick", action="store_true", help="fewer steps (noisier figures)")
     parser.add_argument("--json", action="store_true", help="one JSON line per row")
     parser.add_argument("--control-ticks", type=int, default=1, help="physics steps per controller update")
