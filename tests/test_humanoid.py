@@ -1,4 +1,4 @@
-"""Menagerie humanoids (Unitree G1, Booster T1, Berkeley Humanoid) from a spec, walked by the controller.
+"""Menagerie humanoids (G1, T1, Berkeley Humanoid, Apollo) from a spec, walked by the whole-body controller.
 
 Contracts: a spec that names what the model lacks, a 5-joint leg, a missing
 extra are one-line errors before any simulation. Physics: the start stands
@@ -39,14 +39,8 @@ from footplace.sim.mujoco.robots.humanoid_spec import (  # noqa: E402
 
 G1 = load_humanoid_spec("g1")
 WALKS = (
-    "g1_inplace",
-    "g1_v03",
-    "g1_v05",
-    "t1_inplace",
-    "t1_v03",
-    "t1_v05",
-    "berkeley_inplace",
-    "berkeley_v03",
+    *("g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05"),
+    *("berkeley_inplace", "berkeley_v03", "apollo_inplace", "apollo_v03"),
 )
 """The shipped scenarios of each robot in place and at its speeds, where no LIP-family controller may fall."""
 
@@ -82,7 +76,7 @@ def backend(spec=G1, n=1, signal="alip", **gait):
 
 
 def test_the_shipped_specs_and_scenarios():
-    assert {"g1", "t1", "berkeley"} <= set(list_humanoids())
+    assert {"g1", "t1", "berkeley", "apollo"} <= set(list_humanoids())
     for name in (*WALKS, "g1_height_p10", "g1_noise40", "g1_push_fwd", "g1_push_lat", "g1_speed_steps"):
         s = load_scenario(f"humanoid/{name}")
         assert s.humanoid is not None and s.walker.axes == 2 and s.robot.velocity_signal == "alip"
@@ -377,6 +371,15 @@ def test_online_robust_survives_the_berkeley_humanoids_start_at_0p3():
 # ---------------------------------------------------------------- a model footplace does not ship
 
 APOLLO = Path(__file__).resolve().parent.parent / "examples" / "your_robot" / "apollo_walk.toml"
+
+
+def test_the_your_robot_guides_spec_is_the_shipped_apollo():
+    guide = load_humanoid_spec(APOLLO.parent / "apollo.toml")
+    shipped = load_humanoid_spec("apollo")
+    differ = [
+        f for f in HumanoidSpec.field_names() if f != "source" and getattr(guide, f) != getattr(shipped, f)
+    ]
+    assert not differ, differ
 
 
 def test_the_your_robot_guides_spec_compiles_from_its_own_folder(tmp_path, monkeypatch):
