@@ -95,6 +95,22 @@ def test_scenarios_have_descriptions(capsys):
     assert all(len(line.split(maxsplit=1)) == 2 for line in lines)
 
 
+def test_robots_lists_each_shipped_spec_with_its_model_and_scenarios(capsys):
+    from footplace.experiments import list_scenarios, load_scenario
+    from footplace.sim.mujoco.robots.humanoid_spec import list_humanoids, load_humanoid_spec
+
+    status, out, _ = run(["robots"], capsys)
+    assert status == 0
+    lines = {line.split()[0]: line for line in out.splitlines()}
+    assert sorted(lines) == list_humanoids() and {"g1", "t1", "berkeley", "apollo"} <= set(lines)
+    for name, line in lines.items():
+        spec = load_humanoid_spec(name)
+        assert line.split()[1] == spec.model and f"z_c {spec.com_height:g} m" in line
+        shown = line.rsplit("[", 1)[1].rstrip("]").split(", ")
+        walks = [s for s in list_scenarios() if getattr(load_scenario(s).humanoid, "name", None) == name]
+        assert shown == walks and walks  # every shipped robot has a shipped scenario
+
+
 @pytest.mark.parametrize(
     "argv, suggestion",
     [

@@ -7,6 +7,7 @@
                        [--steps-csv FILE]
     footplace scenarios
     footplace controllers
+    footplace robots
     footplace calibrate
     footplace benchmark [--scenarios GLOB] [--methods NAME,...] [--seeds N] [--out DIR]
                         [--workers N | --scheduler ADDRESS] [--set KEY=VALUE ...] [--no-progress]
@@ -394,6 +395,26 @@ def _scenarios(args) -> int:
     return 0
 
 
+def _robots(args) -> int:
+    from footplace.experiments import list_scenarios, load_scenario
+    from footplace.sim.mujoco.robots.humanoid_spec import list_humanoids, load_humanoid_spec
+
+    walks: dict[str, list[str]] = {}
+    for name in list_scenarios():
+        robot = load_scenario(name).humanoid
+        if robot is not None:
+            walks.setdefault(robot.name, []).append(name)
+    names = list_humanoids()
+    width = max(len(name) for name in names)
+    for name in names:
+        spec = load_humanoid_spec(name)
+        print(
+            f"{name:<{width}}  {spec.model:<18} z_c {spec.com_height:g} m, T {spec.step_time:g} s, "
+            f"w {spec.step_width:g} m  [{', '.join(walks.get(spec.name, [])) or 'no shipped scenario'}]"
+        )
+    return 0
+
+
 def _summary(cls) -> str:
     """First line of a class docstring, Sphinx roles (``:class:`X```) reduced to their text."""
     doc = (cls.__doc__ or "").strip().splitlines()
@@ -579,6 +600,11 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("controllers", help="list the registered controllers: name, summary, module")
     p.set_defaults(run=_controllers)
+
+    p = sub.add_parser(
+        "robots", help="list the shipped humanoid robot specs: name, Menagerie model, gait, scenarios"
+    )
+    p.set_defaults(run=_robots)
 
     p = sub.add_parser(
         "benchmark",
