@@ -6,7 +6,8 @@ for the G1), at the same time for every seed (``--at``, mid-step). A
 controller *survives* J when none of ``--seeds`` walks falls within
 ``walker.steps`` (30). Bisection between 0 and ``--max`` (40 N·s) in
 ``--iterations`` halvings (resolution max / 2^iterations); a controller that
-survives ``--max`` is reported as "≥ max".
+survives ``--max`` is reported as "≥ max", one that falls without a push as
+"falls unpushed" (``null`` in JSON).
 
 Published anchors, for scale: an SRB-MPC + H-LIP controller recovers from
 100 N held 0.2 s (20 N·s) at up to 0.5 m/s; MuJoCo Playground's G1 policies
@@ -52,9 +53,14 @@ def survives(scenario, method, impulse, direction, seeds, duration, at):
 
 
 def largest_push(scenario, method, direction, seeds, duration, at, maximum, iterations):
-    """The largest impulse [N·s] survived, by bisection (or ``maximum`` if that survives)."""
+    """The largest impulse [N·s] survived, by bisection (or ``maximum`` if that survives).
+
+    ``(None, False)`` when a seed falls without any push: there is nothing to bisect.
+    """
     if survives(scenario, method, maximum, direction, seeds, duration, at):
         return maximum, True
+    if not survives(scenario, method, 0.0, direction, seeds, duration, at):
+        return None, False
     low, high = 0.0, maximum
     for _ in range(iterations):
         mid = (low + high) / 2
@@ -94,7 +100,10 @@ def main(argv=None):
         if args.json:
             print(json.dumps(row), flush=True)
         else:
-            cells = [("≥ " if row[f"{k}_capped"] else "") + f"{row[k]:.1f}" for k in DIRECTIONS]
+            cells = [
+                "falls unpushed" if row[k] is None else ("≥ " if row[f"{k}_capped"] else "") + f"{row[k]:.1f}"
+                for k in DIRECTIONS
+            ]
             print(f"| {method} | {cells[0]} | {cells[1]} |", flush=True)
     return 0
 
