@@ -368,7 +368,7 @@ def test_online_robust_survives_the_berkeley_humanoids_start_at_0p3():
     assert not log.fallen.any(), log.fall_step
 
 
-# ---------------------------------------------------------------- a model footplace does not ship
+# ---------------------------------------------------------------- your own robot: the guide's spec file
 
 APOLLO = Path(__file__).resolve().parent.parent / "examples" / "your_robot" / "apollo_walk.toml"
 
