@@ -270,6 +270,27 @@ def test_heatmap_columns_in_numeric_order_and_rows_by_rank():
     _assert_inside(fig)
 
 
+@pytest.mark.parametrize("rows", [1, 2, 13])
+def test_both_heat_maps_say_how_their_rows_are_ordered_and_stay_inside_with_few_rows(rows):
+    pd = pytest.importorskip("pandas")
+    from footplace.benchmark.figures import figure_heatmap, figure_regret
+
+    controllers = [f"controller_{i}" for i in range(rows)]
+    summary = _summary(pd, controllers, [0.0, 0.01, 0.02])
+    names = sorted(set(summary["scenario"]))
+    ratios = pd.DataFrame(
+        np.linspace(1.0, 30.0, 3 * rows).reshape(3, rows),
+        index=["grid/a", "grid/b", "grid/c"],
+        columns=controllers,
+    )
+    for fig, order in ((figure_heatmap(summary, names, controllers), "best mean rank"),
+                       (figure_regret(ratios), "smallest worst regret")):  # fmt: skip
+        ax = fig.axes[0]
+        assert f"{order} on top" in " ".join((ax.get_ylabel() + " " + ax.get_title()).split())
+        assert ax.get_ylabel().startswith("controller")
+        _assert_inside(fig)
+
+
 def test_sweep_plot_marks_fallen_seeds_instead_of_dropping_them():
     pd = pytest.importorskip("pandas")
     from footplace.benchmark.figures import figure_sweep

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -145,6 +146,24 @@ def _cell(v: float) -> str:
     return f"{mantissa}e{int(exponent)}"
 
 
+_TITLE_CHARS_PER_INCH = 9
+_LONG_LABEL_ROWS = 6
+"""Heat maps with fewer controller rows than this are too short for the row order in the y label."""
+
+
+def _row_order(ax, order: str, title: str) -> None:
+    """Label a heat map's controller rows and say how they are ordered: beside them, or in the title
+    when the rows are too few to hold the sentence (it would run off the figure)."""
+    if len(ax.get_yticks()) >= _LONG_LABEL_ROWS:
+        ax.set_ylabel(f"controller ({order} on top)")
+    else:
+        ax.set_ylabel("controller")
+        title = f"{title}; {order} on top"
+    # a narrow figure (few cells) breaks the title rather than clip it: about 9 title characters
+    # an inch; matplotlib's own wrap=True is not seen by the constrained layout
+    ax.set_title(textwrap.fill(title, int(ax.figure.get_figwidth() * _TITLE_CHARS_PER_INCH)))
+
+
 def figure_heatmap(summary, scenarios, controllers) -> Figure:
     """Controllers × scenarios heat map of ``sse_true_median_all`` (log colours).
 
@@ -184,8 +203,9 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
         ax.set_xticks(range(len(scenarios)), [s.removeprefix("sweeps/") for s in scenarios], rotation=90)
         labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]  # lip by construction
         ax.set_yticks(range(len(controllers)), labels)
-        ax.set_ylabel("controller (best mean rank on top)")
-        ax.set_title("median true steady-state error over all seeds [m/s] (a fall counts as ∞)")
+        _row_order(
+            ax, "best mean rank", "median true steady-state error over all seeds [m/s] (a fall counts as ∞)"
+        )
         fig.colorbar(image, ax=ax, label="true SSE [m/s]", shrink=0.9)
     return fig
 
@@ -239,10 +259,11 @@ def figure_regret(ratios) -> Figure:
         ax.set_xticks(range(len(cells)), [c.removeprefix("grid/") for c in cells], rotation=90)
         labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]
         ax.set_yticks(range(len(controllers)), labels)
-        ax.set_ylabel("controller (smallest worst regret on top)")
-        ax.set_title(
+        _row_order(
+            ax,
+            "smallest worst regret",
             f"regret: score / best score in the cell (bold: within {TOLERANCE:g}x; ∞: the median seed fell "
-            "or never recovered)"
+            "or never recovered)",
         )
         fig.colorbar(image, ax=ax, label="regret ρ [–]", shrink=0.9)
     return fig
