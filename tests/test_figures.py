@@ -270,19 +270,18 @@ def test_heatmap_columns_in_numeric_order_and_rows_by_rank():
     _assert_inside(fig)
 
 
-@pytest.mark.parametrize("rows", [1, 2, 13])
-def test_both_heat_maps_say_how_their_rows_are_ordered_and_stay_inside_with_few_rows(rows):
+@pytest.mark.parametrize(("rows", "long_names"), [(1, False), (2, False), (13, False), (6, True), (2, True)])
+def test_both_heat_maps_say_how_their_rows_are_ordered_and_stay_inside_with_few_rows(rows, long_names):
     pd = pytest.importorskip("pandas")
     from footplace.benchmark.figures import figure_heatmap, figure_regret
 
     controllers = [f"controller_{i}" for i in range(rows)]
     summary = _summary(pd, controllers, [0.0, 0.01, 0.02])
+    if long_names:  # a user's scenario files: column labels of 50 characters
+        summary["scenario"] = summary["scenario"].map(lambda name: f"my_lab/{name:_<43}")
     names = sorted(set(summary["scenario"]))
-    ratios = pd.DataFrame(
-        np.linspace(1.0, 30.0, 3 * rows).reshape(3, rows),
-        index=["grid/a", "grid/b", "grid/c"],
-        columns=controllers,
-    )
+    cells = [f"grid/{'x' * 45 if long_names else ''}{c}" for c in "abc"]
+    ratios = pd.DataFrame(np.linspace(1.0, 30.0, 3 * rows).reshape(3, rows), index=cells, columns=controllers)
     for fig, order in ((figure_heatmap(summary, names, controllers), "best mean rank"),
                        (figure_regret(ratios), "smallest worst regret")):  # fmt: skip
         ax = fig.axes[0]

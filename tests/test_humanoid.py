@@ -42,7 +42,8 @@ WALKS = (
     *("g1_inplace", "g1_v03", "g1_v05", "t1_inplace", "t1_v03", "t1_v05"),
     *("berkeley_inplace", "berkeley_v03", "apollo_inplace", "apollo_v03"),
 )
-"""The shipped scenarios of each robot in place and at its speeds, where no LIP-family controller may fall."""
+"""Each robot in place and at its speeds: the 60-step walk test runs seeds 0-2 of each (the known falls
+on other seeds are the strict xfails below and docs/humanoids.md's tables)."""
 
 
 def named(error):
@@ -77,6 +78,7 @@ def backend(spec=G1, n=1, signal="alip", **gait):
 
 def test_the_shipped_specs_and_scenarios():
     assert {"g1", "t1", "berkeley", "apollo"} <= set(list_humanoids())
+    assert all(load_humanoid_spec(name).name == name for name in list_humanoids())  # `footplace robots`
     for name in (*WALKS, "g1_height_p10", "g1_noise40", "g1_push_fwd", "g1_push_lat", "g1_speed_steps"):
         s = load_scenario(f"humanoid/{name}")
         assert s.humanoid is not None and s.walker.axes == 2 and s.robot.velocity_signal == "alip"

@@ -602,7 +602,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_controllers)
 
     p = sub.add_parser(
-        "robots", help="list the shipped humanoid robot specs: name, Menagerie model, gait, scenarios"
+        "robots", help="list the shipped humanoid robot specs: name, Menagerie model, z_c, T, w, scenarios"
     )
     p.set_defaults(run=_robots)
 

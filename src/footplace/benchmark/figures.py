@@ -151,10 +151,16 @@ _LONG_LABEL_ROWS = 6
 """Heat maps with fewer controller rows than this are too short for the row order in the y label."""
 
 
-def _row_order(ax, order: str, title: str) -> None:
+def _label_room(columns) -> float:
+    """Height [in] the rotated column labels and the title take below and above the rows: 1.3 in
+    plus 0.08 in a character of the longest label (the fixed 2.6 in held labels of 16 characters)."""
+    return 1.3 + 0.08 * max((len(c) for c in columns), default=0)
+
+
+def _row_order(ax, rows: int, order: str, title: str) -> None:
     """Label a heat map's controller rows and say how they are ordered: beside them, or in the title
     when the rows are too few to hold the sentence (it would run off the figure)."""
-    if len(ax.get_yticks()) >= _LONG_LABEL_ROWS:
+    if rows >= _LONG_LABEL_ROWS:
         ax.set_ylabel(f"controller ({order} on top)")
     else:
         ax.set_ylabel("controller")
@@ -178,7 +184,8 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
     vmin = max(min(float(finite.min()) if finite.size else FLOOR, vmax / 10), FLOOR)
     shown = np.where(np.isfinite(values), np.clip(values, vmin, None), np.nan)
     width = max(7.0, 0.56 * len(scenarios) + 3.5)
-    height = max(3.0, 0.42 * len(controllers) + 2.6)
+    columns = [s.removeprefix("sweeps/") for s in scenarios]
+    height = max(3.0, 0.42 * len(controllers) + max(2.6, _label_room(columns)))
     with figure_context():
         fig = Figure(figsize=(width, height), layout="constrained")
         ax = fig.subplots()
@@ -200,11 +207,14 @@ def figure_heatmap(summary, scenarios, controllers) -> Figure:
         for j in range(1, len(scenarios)):
             if groups[j] != groups[j - 1]:
                 ax.axvline(j - 0.5, color="white", lw=2.0)
-        ax.set_xticks(range(len(scenarios)), [s.removeprefix("sweeps/") for s in scenarios], rotation=90)
+        ax.set_xticks(range(len(scenarios)), columns, rotation=90)
         labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]  # lip by construction
         ax.set_yticks(range(len(controllers)), labels)
         _row_order(
-            ax, "best mean rank", "median true steady-state error over all seeds [m/s] (a fall counts as ∞)"
+            ax,
+            len(controllers),
+            "best mean rank",
+            "median true steady-state error over all seeds [m/s] (a fall counts as ∞)",
         )
         fig.colorbar(image, ax=ax, label="true SSE [m/s]", shrink=0.9)
     return fig
@@ -239,7 +249,8 @@ def figure_regret(ratios) -> Figure:
     vmax = min(max(float(finite.max()) if finite.size else 10.0, 10.0), REGRET_CAP)
     shown = np.where(np.isfinite(values), np.clip(values, 1.0, vmax), np.nan)
     width = max(7.0, 0.56 * len(cells) + 3.5)
-    height = max(3.0, 0.42 * len(controllers) + 3.2)
+    columns = [c.removeprefix("grid/") for c in cells]
+    height = max(3.0, 0.42 * len(controllers) + max(3.2, 0.6 + _label_room(columns)))
     with figure_context():
         fig = Figure(figsize=(width, height), layout="constrained")
         ax = fig.subplots()
@@ -256,11 +267,12 @@ def figure_regret(ratios) -> Figure:
                 ax.text(j, i, label, ha="center", va="center", fontsize=7.5,
                         fontweight="bold" if v <= TOLERANCE else "normal",
                         color="white" if dark else "black")  # fmt: skip
-        ax.set_xticks(range(len(cells)), [c.removeprefix("grid/") for c in cells], rotation=90)
+        ax.set_xticks(range(len(cells)), columns, rotation=90)
         labels = [f"{c} (= lip)" if c in SAME_AS_LIP else c for c in controllers]
         ax.set_yticks(range(len(controllers)), labels)
         _row_order(
             ax,
+            len(controllers),
             "smallest worst regret",
             f"regret: score / best score in the cell (bold: within {TOLERANCE:g}x; ∞: the median seed fell "
             "or never recovered)",

@@ -66,7 +66,8 @@ INTEGRATORS = ("implicitfast", "implicit")
 """What ``humanoid.integrator`` may name: MuJoCo integrators that integrate the joint PD's damping
 implicitly. The controller's damping gains k_d are stable only so (k_d dt/I reaches 50 on a
 Berkeley Humanoid ankle, where an explicit Euler step needs k_d dt/I < 2); Menagerie models that
-ship with Euler (Berkeley Humanoid, ROBOTIS OP3) are switched, as the model's timestep is."""
+ship with Euler (Berkeley Humanoid, ROBOTIS OP3, Unitree H1) are switched, as the model's timestep is,
+and so is any other integrator a user's model names."""
 
 _GAINS = (
     "swing_kp",
