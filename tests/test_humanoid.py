@@ -361,8 +361,8 @@ def test_no_lip_family_controller_falls_in_60_steps(name, method):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the estimators that learn from step one fit the Berkeley Humanoid's start transient: "
-    "3 of 20 seeds fall at 0.3 m/s (docs/humanoids.md)",
+    reason="the forgetting estimators fall on the 3 of 20 Berkeley Humanoid seeds whose jitter starts "
+    "it backwards the most, at 0.3 m/s (docs/humanoids.md)",
 )
 def test_online_robust_survives_the_berkeley_humanoids_start_at_0p3():
     s = load_scenario("humanoid/berkeley_v03")
