@@ -20,6 +20,7 @@ from footplace.sim.mujoco import ranges
 __all__ = ["ANKLE_MODES", "HEIGHT_SIGNALS", "BipedSpec", "GaitSpec", "PushSpec"]
 
 ANKLE_MODES = ("passive", "stiff")
+"""A humanoid's stance ankle (``gait.ankle``): :class:`GaitSpec`."""
 
 HEIGHT_SIGNALS = ("kinematic", "oracle")
 """The COM height the stance leg regulates to ``gait.com_height`` (``gait.height_signal``):
@@ -33,7 +34,6 @@ HEIGHT_SIGNALS = ("kinematic", "oracle")
   vertical velocity, which no robot measures. Before the robot-side default
   every MuJoCo table used it; docs/mujoco.md gives the difference.
 """
-"""A humanoid's stance ankle (``gait.ankle``): :class:`GaitSpec`."""
 
 
 def _check_positive(prefix: str, record: object, names: tuple[str, ...]) -> None:
