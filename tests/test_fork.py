@@ -63,3 +63,19 @@ def test_without_fork_the_work_runs_here_when_the_result_is_asked(monkeypatch):
     forked = _fork.start(lambda: calls.append(os.getpid()) or 7)
     assert calls == []
     assert forked.result() == 7 and calls == [os.getpid()]
+
+
+def test_alongside_gives_both_values_and_an_own_error_stops_the_child(monkeypatch):
+    parent = os.getpid()
+    child, own = _fork.alongside(lambda: os.getpid(), lambda: os.getpid())
+    assert child != parent and own == parent
+    cancelled = []
+    original = _fork.Forked.cancel
+    monkeypatch.setattr(_fork.Forked, "cancel", lambda self: cancelled.append(self._pid) or original(self))
+
+    def fails():
+        raise KeyError("own work")
+
+    with pytest.raises(KeyError, match="own work"):
+        _fork.alongside(lambda: time.sleep(60), fails)
+    assert cancelled and cancelled[0] is not None  # the running child was stopped

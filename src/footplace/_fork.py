@@ -21,9 +21,10 @@ import signal
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
-__all__ = ["Forked", "start"]
+__all__ = ["Forked", "alongside", "start"]
 
 T = TypeVar("T")
+U = TypeVar("U")
 
 
 def _forkable() -> bool:
@@ -87,3 +88,17 @@ class Forked(Generic[T]):
 def start(work: Callable[[], T]) -> Forked[T]:
     """Begin ``work()`` in a forked child; :meth:`Forked.result` gives its value."""
     return Forked(work)
+
+
+def alongside(child_work: Callable[[], T], own_work: Callable[[], U]) -> tuple[T, U]:
+    """``(child_work(), own_work())``, the first in a forked child while this process does the second.
+
+    If ``own_work`` raises, the child is stopped and the error goes on.
+    """
+    child = start(child_work)
+    try:
+        own = own_work()
+    except BaseException:
+        child.cancel()
+        raise
+    return child.result(), own

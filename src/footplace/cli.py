@@ -70,15 +70,14 @@ def _reproduce(args) -> int:
             table3d = run_table_3d()
             return table3d, table3d.write(stage) + [write_figure_3d(table3d, stage, fmt=args.format)]
 
+        def write_one(stage):
+            table = run_table_one(trace=True)
+            return table, table.write(stage) + write_figures(table, stage, fmt=args.format)
+
         def write(stage):  # the 3D table on the second core while Table I runs here
-            three_d = _fork.start(lambda: write_3d(stage))
-            try:
-                table = run_table_one(trace=True)
-                files = table.write(stage) + write_figures(table, stage, fmt=args.format)
-            except BaseException:
-                three_d.cancel()
-                raise
-            tables["one"], (tables["3d"], files_3d) = table, three_d.result()
+            (tables["3d"], files_3d), (tables["one"], files) = _fork.alongside(
+                lambda: write_3d(stage), lambda: write_one(stage)
+            )
             return files + files_3d
 
         files = out.write(write)

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
-from footplace._fork import start  # noqa: E402
+from footplace._fork import alongside  # noqa: E402
 from footplace.errors import ConfigError  # noqa: E402
 from footplace.experiments import TableOne  # noqa: E402
 from footplace.models import nominal_alpha, nominal_beta  # noqa: E402
@@ -343,13 +343,7 @@ def _render_on_two_cores(render, first, second):
     (:mod:`footplace._fork`: elsewhere both halves render here, and a failed
     child's half is re-done here).
     """
-    child = start(lambda: render(first))
-    try:
-        render(second)
-    except BaseException:
-        child.cancel()
-        raise
-    child.result()
+    alongside(lambda: render(first), lambda: render(second))
 
 
 # -- one run (``footplace simulate --plot``) ------------------------------------
