@@ -275,9 +275,6 @@ def _check_names(model, spec: HumanoidSpec):
     """The spec's base and legs against the model; returns (foot bodies, leg root, base body) ids."""
     import mujoco
 
-    def known(kind, field, name, count):
-        _known(model, kind, field, name, count)
-
     joints = set(_names_of(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt))
     if not joints.intersection((*spec.left_leg, *spec.right_leg)):
         raise ConfigError(
@@ -286,7 +283,7 @@ def _check_names(model, spec: HumanoidSpec):
             f"has none of the legs' joints ({spec.left_leg[0]!r}, ...: humanoid.left_leg, "
             "humanoid.right_leg): a spec names its own model's joints and bodies",
         )
-    known(mujoco.mjtObj.mjOBJ_BODY, "humanoid.base", spec.base, model.nbody)
+    _known(model, mujoco.mjtObj.mjOBJ_BODY, "humanoid.base", spec.base, model.nbody)
     base = model.body(spec.base).id
     joint = model.body_jntadr[base]
     if model.body_jntnum[base] < 1 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
@@ -294,7 +291,7 @@ def _check_names(model, spec: HumanoidSpec):
     feet = []
     for side, leg in zip(SIDES, (spec.left_leg, spec.right_leg), strict=True):
         for i, name in enumerate(leg):
-            known(mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.{side}_leg[{i}]", name, model.njnt)
+            _known(model, mujoco.mjtObj.mjOBJ_JOINT, f"humanoid.{side}_leg[{i}]", name, model.njnt)
             if model.jnt_type[model.joint(name).id] != mujoco.mjtJoint.mjJNT_HINGE:
                 raise ConfigError(f"humanoid.{side}_leg[{i}]", name, "must be a hinge joint")
             if not any(model.actuator_trnid[a, 0] == model.joint(name).id for a in range(model.nu)):
@@ -370,13 +367,7 @@ def compile_humanoid(spec: HumanoidSpec):
     model_spec = HumanoidSpec(**{name: getattr(spec, name) for name in _MODEL_FIELDS})
     model, layout = _compiled(model_spec, str(spec.model_path()))
     _check_tables(model, spec)
-    if spec.com_height >= layout.highest_com:
-        raise ConfigError(
-            "humanoid.com_height",
-            spec.com_height,
-            f"must be below {layout.highest_com:.3g} m: the COM on stretched legs (its height above the "
-            "hips plus the legs' links)",
-        )
+    _check_below_stretched_legs("humanoid.com_height", spec.com_height, layout.highest_com, spec.name)
     _check_gains(spec, layout)
     return copy.deepcopy(model), layout
 
@@ -448,6 +439,19 @@ def _compiled(spec: HumanoidSpec, path: str):
     layout.inertia = np.diag(full).copy()  # (nv,) each dof's inertia at qpos0, armature included [kg·m²]
     layout.servo = model.actuator_biastype == 1  # (nu,) position servos (the others: the stance gains)
     return model, layout
+
+
+def _check_below_stretched_legs(
+    field: str, com_height: float, highest: float, robot: str, note: str = ""
+) -> None:
+    """A COM height the stance leg can hold: below ``highest`` (:func:`_check_fit`), else ``field``'s."""
+    if com_height >= highest:
+        raise ConfigError(
+            field,
+            com_height,
+            f"must be below {highest:.3g} m: the COM on {robot}'s stretched legs (its height above the hips "
+            f"plus the legs' links){note}",
+        )
 
 
 def _check_gains(spec: HumanoidSpec, layout: _Layout) -> None:
@@ -648,14 +652,13 @@ class HumanoidRobot(Robot):
         return ("humanoid", self.spec)
 
     def check_gait(self, gait: GaitSpec) -> None:
-        highest = self.layout.highest_com
-        if gait.com_height >= highest:
-            raise ConfigError(
-                "gait.com_height",
-                gait.com_height,
-                f"must be below {highest:.3g} m: the COM on {self.spec.name}'s stretched legs (so must "
-                "walker.com_height, which it equals in a scenario)",
-            )
+        _check_below_stretched_legs(
+            "gait.com_height",
+            gait.com_height,
+            self.layout.highest_com,
+            self.spec.name,
+            "; so must walker.com_height, which it equals in a scenario",
+        )
         if gait.control_period > 4 * self.dt + 1e-12:
             raise ConfigError(
                 "gait.control_period",
