@@ -81,6 +81,10 @@ class FifoWindow:
             _move_rows_to_start(self._rows, first, rows)
             _move_rows_to_start(self._row_targets[..., None], first, rows)
 
+    def _kept(self, mask: ArrayLike | None) -> NDArray[np.bool_] | None:
+        """The windows a push with ``mask`` leaves as they are, ``batch_shape`` (None: it pushes them all)."""
+        return None if mask is None else ~np.broadcast_to(np.asarray(mask, dtype=bool), self.batch_shape)
+
     def reset(self) -> None:
         """Empty every window."""
         self._rows[...] = 0.0
@@ -96,7 +100,7 @@ class FifoWindow:
             target: ``batch_shape``.
             mask: optional boolean ``batch_shape``; False leaves that window as is.
         """
-        kept = None if mask is None else ~np.broadcast_to(np.asarray(mask, dtype=bool), self.batch_shape)
+        kept = self._kept(mask)
         if kept is not None and kept.any():  # the windows that stay as they are
             kept_rows, kept_targets = self.features[kept], self.targets[kept]  # (m, k, n), (m, k)
         if self._start + self.k < self._length:
@@ -158,7 +162,7 @@ class ScaledFifoWindow(FifoWindow):
         oldest = np.abs(self.features[..., 0, :])  # the row that leaves
         super().push_inplace(row, target, mask)
         newest = np.abs(self.features[..., -1, :])
-        kept = None if mask is None else ~np.broadcast_to(np.asarray(mask, dtype=bool), self.batch_shape)
+        kept = self._kept(mask)
         self._update_column_max(oldest, newest, kept)
         previous_scale = self.column_scale
         self.column_scale = scale_from_max(self.column_max)
